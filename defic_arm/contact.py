@@ -1,0 +1,141 @@
+"""Compliant contact between a sphere (or point) on the contact frame and a plane of any pose.
+
+The normal force is a linear spring-damper (Kelvin-Voigt) that never pulls:
+
+.. math::  f_n = \\max(0,\\; k\\,\\delta - c\\,\\dot{s}), \\qquad \\delta = r - n^T (p - p_0), \\quad
+           \\dot{s} = n^T \\dot{p},
+
+with penetration :math:`\\delta > 0`, outward normal :math:`n`, sphere radius :math:`r`. The damping comes from
+a coefficient of restitution :math:`e` through the damping ratio :math:`\\zeta`, with :math:`c = 2\\zeta
+\\sqrt{k m}` for the robot's apparent mass :math:`m` along :math:`n` (:meth:`Robot.apparent_mass`).
+
+Restitution mapping. Because the force is clamped at zero, the body leaves the surface when
+:math:`k\\delta + c\\dot\\delta = 0`, before the spring is back at rest. Solving the damped oscillator up to that
+instant gives, for :math:`\\zeta < 1`,
+
+.. math::  e(\\zeta) = \\exp\\left(-\\frac{\\zeta\\,(\\pi - 2\\arcsin\\zeta)}{\\sqrt{1-\\zeta^2}}\\right),
+
+which :func:`damping_ratio` inverts. It falls from 1 at :math:`\\zeta = 0` to :math:`e^{-2} \\approx 0.135`
+as :math:`\\zeta \\to 1`: restitutions below that are refused. (The unclamped formula
+:math:`e^{-\\pi\\zeta/\\sqrt{1-\\zeta^2}}` would give a bouncier contact than asked.)
+
+Friction (optional) is regularised Coulomb: :math:`f_t = -\\mu f_n\\, v_t / \\sqrt{|v_t|^2 + v_\\epsilon^2}`.
+
+Signs follow :mod:`defic_arm.conventions`: the wrench is the one the plane exerts on the robot.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+from defic_arm.errors import ConfigError
+from defic_arm.validation import finite_vector, positive, unit_vector
+
+#: The lowest restitution that a clamped, under-damped spring-damper can produce, ``exp(-2)``.
+MIN_RESTITUTION = math.exp(-2.0)
+
+#: Largest ``omega * physics_dt`` accepted, with ``omega = sqrt(k / m)``: the semi-implicit Euler step is
+#: stable below ``2 (sqrt(1 + zeta^2) - zeta)`` (about 1.7); 0.1 keeps about 30 steps in each contact and the
+#: restitution within a few percent of the one asked for.
+MAX_OMEGA_DT = 0.1
+
+
+def restitution(zeta: float) -> float:
+    """Coefficient of restitution of the clamped spring-damper of damping ratio ``0 <= zeta < 1``."""
+    if zeta <= 0.0:
+        return 1.0
+    return math.exp(-zeta * (math.pi - 2.0 * math.asin(zeta)) / math.sqrt(1.0 - zeta * zeta))
+
+
+def damping_ratio(e: float) -> float:
+    """Damping ratio whose clamped spring-damper bounces back with restitution ``e`` (inverse of :func:`restitution`)."""
+    if not (MIN_RESTITUTION < e <= 1.0):
+        raise ConfigError(
+            f"restitution must be in ({MIN_RESTITUTION:.4f}, 1] for a spring-damper that never pulls, got {e!r}"
+        )
+    if e == 1.0:
+        return 0.0
+    return float(brentq(lambda z: restitution(z) - e, 0.0, 1.0 - 1e-12, xtol=1e-14))
+
+
+@dataclass(frozen=True)
+class Plane:
+    """A plane through ``point`` (3,) [m] with unit outward ``normal`` (3,), pointing toward the robot."""
+
+    point: np.ndarray
+    normal: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "point", finite_vector("plane point", self.point, 3))
+        object.__setattr__(self, "normal", unit_vector("plane normal", self.normal))
+
+    def signed_distance(self, p: np.ndarray) -> float:
+        """Distance [m] of ``p`` (3,) above the plane, positive on the robot's side."""
+        return float(self.normal @ (np.asarray(p) - self.point))
+
+
+@dataclass(frozen=True)
+class CompliantContact:
+    """A compliant plane contact: stiffness, restitution, friction and the tip's radius.
+
+    Attributes:
+        plane: The surface.
+        stiffness: Normal stiffness ``k`` [N/m].
+        restitution: Coefficient of restitution ``e`` of an impact, in (0.135, 1].
+        friction: Coulomb friction coefficient ``mu`` (0 for a frictionless surface).
+        radius: Radius [m] of the sphere on the contact frame (0 for a point).
+        slip_velocity: Regularisation velocity ``v_eps`` [m/s] of the friction law.
+    """
+
+    plane: Plane
+    stiffness: float = 1e5
+    restitution: float = 0.597
+    friction: float = 0.0
+    radius: float = 0.0
+    slip_velocity: float = 1e-3
+    zeta: float = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "stiffness", positive("contact stiffness", self.stiffness))
+        object.__setattr__(self, "friction", positive("friction coefficient", self.friction, allow_zero=True))
+        object.__setattr__(self, "radius", positive("tip radius", self.radius, allow_zero=True))
+        object.__setattr__(self, "slip_velocity", positive("slip velocity", self.slip_velocity))
+        object.__setattr__(self, "zeta", damping_ratio(float(self.restitution)))
+
+    def damping(self, apparent_mass: float) -> float:
+        """Damping ``c = 2 zeta sqrt(k m)`` [N s/m] that gives the restitution for a body of ``apparent_mass`` [kg]."""
+        return 2.0 * self.zeta * math.sqrt(self.stiffness * apparent_mass)
+
+    def max_physics_dt(self, apparent_mass: float) -> float:
+        """Largest physics step [s] accepted for this stiffness: ``MAX_OMEGA_DT * sqrt(m / k)``."""
+        return MAX_OMEGA_DT * math.sqrt(apparent_mass / self.stiffness)
+
+    def wrench(self, p: np.ndarray, pdot: np.ndarray, damping: float) -> np.ndarray | None:
+        """Wrench (6,) that the plane exerts on the robot, about the frame origin, world-aligned; ``None`` if apart.
+
+        Args:
+            p: Position (3,) [m] of the contact frame's origin (the sphere's centre).
+            pdot: Its velocity (3,) [m/s].
+            damping: Normal damping [N s/m], from :meth:`damping`.
+        """
+        n = self.plane.normal
+        depth = self.radius - float(n @ (p - self.plane.point))
+        if depth <= 0.0:
+            return None
+        vn = float(n @ pdot)
+        fn = self.stiffness * depth - damping * vn
+        if fn <= 0.0:
+            return None
+        force = fn * n
+        if self.friction > 0.0:
+            vt = pdot - vn * n
+            force = force - (self.friction * fn / math.sqrt(float(vt @ vt) + self.slip_velocity**2)) * vt
+        out = np.zeros(6)
+        out[:3] = force
+        if self.radius > 0.0:
+            out[3:] = np.cross(-self.radius * n, force)
+        return out

@@ -1,0 +1,131 @@
+"""The controller contract and the algebra every force law shares.
+
+A controller is built on the **nominal** robot model (never the simulated plant's) and is used as::
+
+    controller.reset(q, v)                  # start a run afresh: integrators to zero
+    tau = controller.torque(q, v, f_ext)    # once per control period, (nv,) [N m]
+
+``f_ext`` is the measured contact wrench (6,), world-aligned, about the contact frame
+(:mod:`defic_arm.conventions`). Every law returns ``tau = -tau_ref + g_hat(q)``.
+
+The base class holds the force integral shared by all laws,
+
+.. math::  z_F(t_k) = \\sum_{i<k} \\Delta t\\,\\bigl(\\tau_{des}(q_i) - J(q_i)^T f_{ext,i}\\bigr)
+           \\approx \\int_0^{t_k} (\\tau_{des} - J^T f_{ext})\\,dt,
+
+a left-rectangle sum: the measurement of tick ``k`` enters the integral after tick ``k``'s output, so that a
+constant-rate law reproduces its closed form at the sampling instants (FIC: ``f = 5 + 575 t`` exactly).
+Subclasses implement :meth:`Controller._reference` and keep their own integrators; :attr:`Controller.states`
+shows them all.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any, ClassVar
+
+import numpy as np
+import pinocchio as pin
+
+from defic_arm.robot import WORLD_ALIGNED, Robot
+from defic_arm.target import ForceTarget
+from defic_arm.validation import positive
+
+
+def gain_matrix(name: str, value: Any, n: int) -> np.ndarray | float:
+    """A gain given as a scalar, a diagonal (n,) or a full (n, n) matrix, checked finite and non-negative."""
+    from defic_arm.errors import ConfigError
+
+    arr = np.array(value, dtype=float)
+    if arr.ndim == 0:
+        return positive(name, float(arr), allow_zero=True)
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(f"{name} must be finite, got {arr.tolist()!r}")
+    if arr.shape == (n,):
+        if np.any(arr < 0):
+            raise ConfigError(f"{name} must be >= 0, got {arr.tolist()!r}")
+        return np.diag(arr)
+    if arr.shape == (n, n):
+        return arr
+    raise ConfigError(f"{name} must be a scalar, a ({n},) diagonal or a ({n}, {n}) matrix; got shape {arr.shape}")
+
+
+class Controller(ABC):
+    """Base of every force law: the contract, the force integral and gravity compensation.
+
+    Args:
+        robot: The nominal model the law computes with (``J``, ``g_hat`` and, for DEFIC, ``M_hat``, ``C_hat``).
+        target: The desired force ``f_des``.
+        dt: Control period [s]: the integrators advance by ``dt`` at each :meth:`torque` call.
+        K_I: Force-integral gain [1/s].
+
+    Attributes:
+        robot, target, dt, K_I: As given.
+    """
+
+    #: The registry name of the law (``"defic"``, ...).
+    name: ClassVar[str] = ""
+
+    def __init__(self, robot: Robot, target: ForceTarget, *, dt: float, K_I: float) -> None:
+        target.check(robot.nv)
+        self.robot = robot
+        self.target = target
+        self.dt = positive("control dt", dt)
+        self.K_I = positive("K_I", K_I, allow_zero=True)
+        self._z_force = np.zeros(robot.nv)
+        self._q0 = robot.q_ref.copy()
+        self._tau_des_const = target.kind == "torque"
+
+    # ------------------------------------------------------------------ the contract
+    def reset(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Start a run afresh at state ``(q, v)``: every integrator to zero, ``q0 = q``."""
+        self._z_force[:] = 0.0
+        self._q0 = np.array(q, dtype=float)
+        self._reset_own(q, v)
+
+    def torque(self, q: np.ndarray, v: np.ndarray, wrench_contact_world: np.ndarray) -> np.ndarray:
+        """Joint torque (nv,) [N m] for this control tick; advances the integrators by ``dt``.
+
+        The inner-loop entry point: inputs are not validated (the simulator checked them once).
+        """
+        model, data = self.robot.model, self.robot.data
+        J = pin.computeFrameJacobian(model, data, q, self.robot.frame_id, WORLD_ALIGNED).reshape(6, -1)  # (6, nv)
+        g = pin.computeGeneralizedGravity(model, data, q)
+        tau_des = self.target.value if self._tau_des_const else self.target.joint_torque(J)
+        tau_ref = self._reference(q, v, J, tau_des)
+        self._z_force += self.dt * (tau_des - J.T @ wrench_contact_world)
+        return g - tau_ref
+
+    @property
+    def states(self) -> dict[str, np.ndarray]:
+        """Copies of the integrator states, by name: ``z_force`` (nv,) and the law's own."""
+        return {k: s.copy() for k, s in self.state_views().items()}
+
+    def state_views(self) -> dict[str, np.ndarray]:
+        """Live views of the integrator states (updated in place every tick): read them, never write them."""
+        return {"z_force": self._z_force, **self._own_states()}
+
+    @property
+    def gains(self) -> dict[str, Any]:
+        """The law's gains by name, as given (for logs and summaries)."""
+        return {"K_I": self.K_I}
+
+    # ------------------------------------------------------------------ for subclasses
+    @abstractmethod
+    def _reference(self, q: np.ndarray, v: np.ndarray, J: np.ndarray, tau_des: np.ndarray) -> np.ndarray:
+        """Return ``tau_ref`` (nv,) from the state, the Jacobian (6, nv) and ``tau_des``; advance own integrators.
+
+        ``self._z_force`` still holds the integral up to the previous tick. ``self.robot.data`` holds the
+        kinematics of ``q`` (the Jacobian and gravity were just computed).
+        """
+
+    def _reset_own(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Reset the law's own integrators (none by default)."""
+
+    def _own_states(self) -> dict[str, np.ndarray]:
+        """The law's own integrator states, as live arrays updated in place (none by default)."""
+        return {}
+
+    def __repr__(self) -> str:
+        gains = ", ".join(f"{k}={v!r}" for k, v in self.gains.items())
+        return f"{type(self).__name__}({gains})"

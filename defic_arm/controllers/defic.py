@@ -1,0 +1,108 @@
+"""DEFIC, the D'Alembertian-force-Error based Force Integral Control: (4), (7) and (16) of the paper."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+import pinocchio as pin
+
+from defic_arm.controllers.base import Controller
+from defic_arm.robot import Robot, crba_fills_both_triangles
+from defic_arm.target import ForceTarget
+from defic_arm.validation import choice, positive
+
+MomentumForm = Literal["paper", "exact"]
+MOMENTUM_FORMS: tuple[str, ...] = ("paper", "exact")
+
+
+class DEFIC(Controller):
+    """DEFIC on n joints, (16) of the paper, with the momentum term in the paper's form or the exact one.
+
+    .. math::  \\tau_{ref} = \\tau_{des} + K \\int (\\tau_{des} - J^T f_{ext})\\,dt
+               + K \\Bigl(\\hat M(q)\\dot q - \\int h(q, \\dot q)\\,dt\\Bigr), \\qquad \\tau = -\\tau_{ref} + \\hat g(q)
+
+    with ``h = 1/2 Mdot qd`` (``momentum="paper"``, (16) as written) or ``h = C^T qd`` (``momentum="exact"``).
+    Integrating ``M qdd + C qd`` by parts gives ``M qd - int((Mdot - C) qd)``, and with Pinocchio's
+    Christoffel-consistent ``C`` (``Mdot = C + C^T``) the integrand is ``C^T qd``. The paper's ``1/2 Mdot qd``
+    differs from it by ``1/2 (C^T - C) qd``, a torque that does no work but is not small on an arm. With
+    ``exact`` the closed loop is (17), ``J^T (f_ext - f_des) = M qdd + C qd``; with ``paper`` it carries that
+    residual (:func:`defic_arm.analysis.closed_loop_residual` measures it). On one DOF both are (4).
+
+    The integral constant ``M(q(0)) qd(0)`` is omitted, as in (16); it is zero from rest.
+
+    The gain is ``K = K_I + 1/gamma^2``: the auxiliary input of (7) with ``gamma`` given, plain DEFIC without.
+
+    Args:
+        momentum: ``"paper"`` (default) or ``"exact"``.
+        gamma: L2-gain parameter of the auxiliary input (7), > 0; ``None`` for none.
+    """
+
+    name = "defic"
+
+    def __init__(
+        self,
+        robot: Robot,
+        target: ForceTarget,
+        *,
+        dt: float,
+        K_I: float,
+        momentum: MomentumForm = "paper",
+        gamma: float | None = None,
+    ) -> None:
+        super().__init__(robot, target, dt=dt, K_I=K_I)
+        self.momentum = choice("momentum", momentum, MOMENTUM_FORMS)
+        self.gamma = None if gamma is None else positive("gamma", gamma)
+        #: The gain that multiplies both integrals: ``K_I + 1/gamma^2``.
+        self.gain = self.K_I + (0.0 if self.gamma is None else 1.0 / self.gamma**2)
+        self._z_h = np.zeros(robot.nv)
+        self._exact = self.momentum == "exact"
+        self._crba_full = crba_fills_both_triangles()
+        # On a model whose inertia cannot change (prismatic joints only), C = 0: skip computing it.
+        self._constant_inertia = all(j.shortname().startswith("JointModelP") for j in robot.model.joints[1:])
+
+    def _reset_own(self, q: np.ndarray, v: np.ndarray) -> None:
+        self._z_h[:] = 0.0
+
+    def _own_states(self) -> dict[str, np.ndarray]:
+        return {"z_momentum": self._z_h}
+
+    def _momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``M_hat(q) v - int(h)``; advances ``int(h)`` by ``dt``."""
+        model, data = self.robot.model, self.robot.data
+        M = pin.crba(model, data, q)
+        Mv = M @ v if self._crba_full else np.triu(M) @ v + np.triu(M, 1).T @ v
+        if not self._constant_inertia:
+            C = pin.computeCoriolisMatrix(model, data, q, v)
+            CTv = v @ C
+            h = CTv if self._exact else 0.5 * (C @ v + CTv)
+            p = Mv - self._z_h
+            self._z_h += self.dt * h
+            return p
+        return Mv - self._z_h
+
+    def _reference(self, q: np.ndarray, v: np.ndarray, J: np.ndarray, tau_des: np.ndarray) -> np.ndarray:
+        return tau_des + self.gain * (self._z_force + self._momentum(q, v))
+
+    @property
+    def gains(self) -> dict[str, Any]:
+        """``K_I``, ``momentum`` and ``gamma``."""
+        return {"K_I": self.K_I, "momentum": self.momentum, "gamma": self.gamma}
+
+
+class DEFICAuxiliary(DEFIC):
+    """DEFIC with the auxiliary input (7): :class:`DEFIC` whose ``gamma`` must be given."""
+
+    name = "defic_aux"
+
+    def __init__(
+        self,
+        robot: Robot,
+        target: ForceTarget,
+        *,
+        dt: float,
+        K_I: float,
+        gamma: float,
+        momentum: MomentumForm = "paper",
+    ) -> None:
+        super().__init__(robot, target, dt=dt, K_I=K_I, momentum=momentum, gamma=gamma)

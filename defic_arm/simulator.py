@@ -1,0 +1,313 @@
+"""Closed-loop simulation: forward dynamics (ABA) of the plant, compliant contact, control at a fixed rate.
+
+Two rates: the controller runs every ``control_dt`` (its torque held constant in between, zero-order hold),
+the plant advances every ``physics_dt`` (an integer fraction of it) by semi-implicit Euler on the
+configuration manifold,
+
+.. math::  \\dot q_{k+1} = \\dot q_k + h\\,\\mathrm{ABA}(q_k, \\dot q_k, \\tau + J^T (f_{ext} + f_w) + \\tau_w),
+           \\qquad q_{k+1} = q_k \\oplus h\\,\\dot q_{k+1},
+
+where :math:`\\oplus` is ``pin.integrate`` (``q + h v`` when the configuration space is a vector space,
+``nq == nv``). ``f_ext`` is the contact wrench (:mod:`defic_arm.contact`, signs in :mod:`defic_arm.conventions`);
+the disturbances ``f_w`` (a wrench at the contact frame) and ``tau_w`` (joint torques) act on the plant only
+and are never measured. The plant's gravity is Pinocchio's ``model.gravity``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from defic_arm.contact import CompliantContact
+from defic_arm.controllers.base import Controller
+from defic_arm.errors import ConfigError, SimulationDivergedError
+from defic_arm.robot import WORLD_ALIGNED, Robot
+from defic_arm.sensor import ForceSensor, SensorSpec
+from defic_arm.trajectory import Trajectory
+from defic_arm.validation import finite_vector, positive
+
+TimeFunction = Callable[[float], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """Unmeasured inputs to the plant, each constant or a function of time ``t`` [s].
+
+    Attributes:
+        wrench: Wrench (3,) or (6,) at the contact frame, world-aligned [N, N m], like ``f_ext``.
+        torque: Joint torque (nv,) [N m].
+    """
+
+    wrench: np.ndarray | TimeFunction | None = None
+    torque: np.ndarray | TimeFunction | None = None
+
+
+def _constant_or_function(name: str, value: Any, sizes: tuple[int, ...], out_size: int) -> TimeFunction | None:
+    """Turn a constant or a callable into a function of time returning (out_size,)."""
+    if value is None:
+        return None
+    if callable(value):
+        probe = finite_vector(f"{name}(0)", value(0.0), sizes)
+        if probe.size == out_size:
+            return lambda t: np.asarray(value(t), dtype=float)
+        return lambda t: np.concatenate([np.asarray(value(t), dtype=float), np.zeros(out_size - probe.size)])
+    arr = finite_vector(name, value, sizes)
+    full = np.zeros(out_size)
+    full[: arr.size] = arr
+    return lambda t: full
+
+
+class Simulator:
+    """Runs a controller on a plant with a compliant contact.
+
+    Args:
+        plant: The simulated (true) robot. The controller must have been built on another :class:`Robot`
+            object (its nominal model), even if identical.
+        controller: The force law; its ``dt`` is the control period.
+        contact: The contact surface, or ``None`` for free motion.
+        physics_dt: Plant step [s]; ``controller.dt`` must be an integer multiple of it, and with a contact it
+            must not exceed :meth:`CompliantContact.max_physics_dt` for the robot's apparent mass.
+        sensor: Imperfections of the force/torque sensor; ideal by default.
+        disturbance: Unmeasured plant inputs.
+        torque_limit: ``None`` (no saturation), ``"urdf"`` (the URDF effort limits; 0, inf and 1.8e308 mean
+            none) or an (nv,) array [N m]: commanded torques are clipped to ``[-limit, limit]``.
+        max_speed: A joint speed [rad/s or m/s] above which the run counts as diverged.
+
+    Raises:
+        ConfigError: Any invalid setting, before any work is done.
+    """
+
+    def __init__(
+        self,
+        plant: Robot,
+        controller: Controller,
+        contact: CompliantContact | None = None,
+        *,
+        physics_dt: float = 1e-4,
+        sensor: SensorSpec | None = None,
+        disturbance: Disturbance | None = None,
+        torque_limit: str | np.ndarray | None = None,
+        max_speed: float = 1e3,
+    ) -> None:
+        if controller.robot is plant:
+            raise ConfigError("the controller must use its own nominal model: pass plant.copy() to the controller")
+        if controller.robot.nv != plant.nv:
+            raise ConfigError(f"controller model has nv={controller.robot.nv}, plant has nv={plant.nv}")
+        self.plant = plant
+        self.controller = controller
+        self.contact = contact
+        self.control_dt = controller.dt
+        self.physics_dt = positive("physics_dt", physics_dt)
+        ratio = self.control_dt / self.physics_dt
+        self.substeps = round(ratio)
+        if self.substeps < 1 or abs(ratio - self.substeps) > 1e-6 * ratio:
+            raise ConfigError(
+                f"control_dt={self.control_dt} must be an integer multiple of physics_dt={self.physics_dt}"
+            )
+        self.sensor = ForceSensor(sensor or SensorSpec(), self.control_dt)
+        disturbance = disturbance or Disturbance()
+        self._dist_wrench = _constant_or_function("disturbance wrench", disturbance.wrench, (3, 6), 6)
+        self._dist_torque = _constant_or_function("disturbance torque", disturbance.torque, (plant.nv,), plant.nv)
+        self.torque_limit = self._limits(torque_limit)
+        self.max_speed = positive("max_speed", max_speed)
+        self.contact_damping = 0.0
+        self.apparent_mass = float("nan")
+
+    def _limits(self, torque_limit: str | np.ndarray | None) -> np.ndarray | None:
+        if torque_limit is None:
+            return None
+        if isinstance(torque_limit, str):
+            if torque_limit != "urdf":
+                raise ConfigError(f"torque_limit must be None, 'urdf' or an array of {self.plant.nv}; got {torque_limit!r}")
+            return self.plant.effort_limit
+        lim = np.array(torque_limit, dtype=float).reshape(-1)
+        if lim.size != self.plant.nv or np.any(~(lim > 0)):
+            raise ConfigError(f"torque_limit must hold {self.plant.nv} values > 0, got {lim.tolist()!r}")
+        return lim
+
+    def prepare(self, q0: np.ndarray) -> None:
+        """Derive the contact damping from the apparent mass at ``q0`` and check the physics step against it.
+
+        Raises:
+            ConfigError: The step is too large for the contact stiffness (the bound is stated).
+        """
+        if self.contact is None:
+            return
+        n = self.contact.plane.normal
+        self.apparent_mass = self.plant.apparent_mass(q0, n)
+        self.contact_damping = self.contact.damping(self.apparent_mass)
+        h_max = self.contact.max_physics_dt(self.apparent_mass)
+        if self.physics_dt > h_max:
+            raise ConfigError(
+                f"physics_dt={self.physics_dt:g} s is too large for contact stiffness {self.contact.stiffness:g} N/m "
+                f"with apparent mass {self.apparent_mass:.3g} kg: it must be <= 0.1*sqrt(m/k) = {h_max:.3g} s"
+            )
+
+    def run(
+        self,
+        duration: float,
+        q0: np.ndarray | None = None,
+        v0: np.ndarray | None = None,
+        *,
+        progress: bool = False,
+        meta: dict[str, Any] | None = None,
+    ) -> Trajectory:
+        """Simulate ``duration`` seconds from ``(q0, v0)`` (default: the reference posture at rest).
+
+        Raises:
+            ConfigError: Bad duration, state or step (before any work).
+            SimulationDivergedError: The state became non-finite or too fast; carries the partial trajectory.
+        """
+        plant, ctrl = self.plant, self.controller
+        duration = positive("duration", duration)
+        q = plant.check_configuration(plant.q_ref if q0 is None else q0, "q0").copy()
+        v = plant.check_velocity(np.zeros(plant.nv) if v0 is None else v0, "v0").copy()
+        self.prepare(q)
+        n_steps = int(round(duration / self.control_dt)) + 1
+        log = _Log(n_steps, plant.nq, plant.nv)
+        ctrl.reset(q, v)
+        self.sensor.reset()
+        live_states = ctrl.state_views()
+        state_log = {k: np.zeros((n_steps, plant.nv)) for k in live_states}
+
+        model, data, fid = plant.model, plant.data, plant.frame_id
+        vector_space = model.nq == model.nv
+        h, sub = self.physics_dt, self.substeps
+        contact, damping = self.contact, self.contact_damping
+        lim = self.torque_limit
+        dist_w, dist_tau = self._dist_wrench, self._dist_torque
+        bar = _progress(n_steps, progress)
+        zero6 = np.zeros(6)
+        t = 0.0
+        for k in range(n_steps):
+            t = k * self.control_dt
+            # kinematics and contact at the sample
+            J, p, pdot, w = _contact_state(model, data, fid, q, v, contact, damping)
+            wrench = zero6 if w is None else w
+            meas = self.sensor.measure(wrench)
+            log.q[k], log.v[k], log.f_ext[k], log.f_meas[k], log.p[k], log.pdot[k] = q, v, wrench, meas, p, pdot
+            for name, s in live_states.items():
+                state_log[name][k] = s
+            tau = ctrl.torque(q, v, meas)
+            if lim is not None:
+                tau = np.clip(tau, -lim, lim)
+            log.tau[k] = tau
+            if k == n_steps - 1:
+                break
+            for s in range(sub):
+                if s:
+                    J, p, pdot, w = _contact_state(model, data, fid, q, v, contact, damping)
+                tau_total = tau
+                if w is not None:
+                    tau_total = tau_total + J.T @ w
+                if dist_w is not None:
+                    tau_total = tau_total + J.T @ dist_w(t + s * h)
+                if dist_tau is not None:
+                    tau_total = tau_total + dist_tau(t + s * h)
+                a = pin.aba(model, data, q, v, tau_total)
+                v += h * a
+                if vector_space:
+                    q += h * v
+                else:
+                    q = pin.integrate(model, q, h * v)
+            speed = np.abs(v).max()
+            if not speed < self.max_speed:  # also catches NaN
+                if bar is not None:
+                    bar.close()
+                partial = log.trajectory(k + 1, state_log, self, meta)
+                what = "non-finite" if not np.isfinite(speed) else f"{speed:.3g} (> max_speed {self.max_speed:g})"
+                raise SimulationDivergedError(
+                    f"simulation diverged between t={t:.4f} s and t={t + self.control_dt:.4f} s (control step {k}): "
+                    f"joint speed {what}; the partial trajectory ({k + 1} samples) is on this error's .trajectory",
+                    time=t,
+                    step=k,
+                    trajectory=partial,
+                )
+            if bar is not None and k % 100 == 0:
+                bar.update(100)
+        if bar is not None:
+            bar.close()
+        return log.trajectory(n_steps, state_log, self, meta)
+
+
+def _contact_state(
+    model: pin.Model,
+    data: pin.Data,
+    fid: int,
+    q: np.ndarray,
+    v: np.ndarray,
+    contact: CompliantContact | None,
+    damping: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    """Jacobian (6, nv), position (3,), velocity (3,) of the contact frame and the contact wrench (or None)."""
+    pin.computeJointJacobians(model, data, q)
+    J = pin.getFrameJacobian(model, data, fid, WORLD_ALIGNED).reshape(6, -1)  # (6,) from eigenpy when nv == 1
+    p = pin.updateFramePlacement(model, data, fid).translation
+    pdot = J[:3] @ v
+    w = None if contact is None else contact.wrench(p, pdot, damping)
+    return J, p, pdot, w
+
+
+class _Log:
+    """Preallocated arrays of a run."""
+
+    def __init__(self, n: int, nq: int, nv: int) -> None:
+        self.q = np.zeros((n, nq))
+        self.v = np.zeros((n, nv))
+        self.tau = np.zeros((n, nv))
+        self.f_ext = np.zeros((n, 6))
+        self.f_meas = np.zeros((n, 6))
+        self.p = np.zeros((n, 3))
+        self.pdot = np.zeros((n, 3))
+
+    def trajectory(self, n: int, states: dict[str, np.ndarray], sim: Simulator, meta: dict[str, Any] | None) -> Trajectory:
+        ctrl, plant = sim.controller, sim.plant
+        info: dict[str, Any] = {
+            "robot": plant.model.name,
+            "robot_source": plant.source.name or plant.source.urdf if plant.source else "",
+            "frame": plant.frame_name,
+            "controller": ctrl.name,
+            "gains": ctrl.gains,
+            "control_dt": sim.control_dt,
+            "physics_dt": sim.physics_dt,
+            "apparent_mass": sim.apparent_mass,
+            "contact_damping": sim.contact_damping,
+            "effort_limit": plant.effort_limit.tolist(),
+        }
+        if sim.contact is not None:
+            c = sim.contact
+            info["contact"] = {
+                "stiffness": c.stiffness,
+                "restitution": c.restitution,
+                "friction": c.friction,
+                "radius": c.radius,
+            }
+        info.update(meta or {})
+        plane = sim.contact.plane if sim.contact is not None else None
+        return Trajectory(
+            t=np.arange(n) * sim.control_dt,
+            q=self.q[:n].copy(),
+            v=self.v[:n].copy(),
+            tau=self.tau[:n].copy(),
+            f_ext=self.f_ext[:n].copy(),
+            f_meas=self.f_meas[:n].copy(),
+            ee_pos=self.p[:n].copy(),
+            ee_vel=self.pdot[:n].copy(),
+            states={k: s[:n].copy() for k, s in states.items()},
+            f_des=ctrl.target.wrench,
+            surface_point=plane.point.copy() if plane else np.full(3, np.nan),
+            surface_normal=plane.normal.copy() if plane else np.full(3, np.nan),
+            meta=info,
+        )
+
+
+def _progress(total: int, enabled: bool) -> Any:
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="tick", desc="simulating", leave=False)

@@ -1,0 +1,55 @@
+"""Checks of user input, shared by the public constructors. Each raises :class:`ConfigError` naming the value."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from defic_arm.errors import ConfigError
+
+
+def positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
+    """Return ``value`` as a float after checking that it is finite and positive (or zero if allowed)."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"{name} must be a number, got {value!r}") from err
+    if not math.isfinite(x):
+        raise ConfigError(f"{name} must be finite, got {x!r}")
+    if x < 0.0 or (x == 0.0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ConfigError(f"{name} must be {bound}, got {x!r}")
+    return x
+
+
+def finite_vector(name: str, value: Any, size: int | tuple[int, ...]) -> np.ndarray:
+    """Return ``value`` as a float array of the given size (or one of the given sizes), all finite."""
+    try:
+        arr = np.array(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"{name} must be a vector of numbers, got {value!r}") from err
+    sizes = (size,) if isinstance(size, int) else size
+    if arr.size not in sizes:
+        valid = " or ".join(str(s) for s in sizes)
+        raise ConfigError(f"{name} must have {valid} entries, got {arr.size}: {value!r}")
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(f"{name} must be finite, got {arr.tolist()!r}")
+    return arr
+
+
+def unit_vector(name: str, value: Any) -> np.ndarray:
+    """Return ``value`` (3,) normalised to unit length; a zero vector is refused."""
+    arr = finite_vector(name, value, 3)
+    norm = float(np.linalg.norm(arr))
+    if norm < 1e-12:
+        raise ConfigError(f"{name} must be a non-zero 3-vector, got {arr.tolist()!r}")
+    return arr / norm
+
+
+def choice(name: str, value: Any, valid: tuple[str, ...]) -> str:
+    """Return ``value`` if it is one of ``valid``; otherwise raise naming the valid choices."""
+    if value not in valid:
+        raise ConfigError(f"{name} must be one of {', '.join(map(repr, valid))}; got {value!r}")
+    return str(value)
