@@ -414,3 +414,17 @@ def _reduce_configuration(full: pin.Model, reduced: pin.Model, q_full: np.ndarra
         src, dst = full.joints[jf], reduced.joints[j]
         q[dst.idx_q : dst.idx_q + dst.nq] = q_full[src.idx_q : src.idx_q + src.nq]
     return q
+
+
+def describe_robots(names: Sequence[str] | None = None) -> list[str]:
+    """One line per example-robot-data robot: its size and default contact frame, or why it cannot serve."""
+    rows = []
+    for name in names or example_robot_names():
+        try:
+            robot = Robot.load(name)
+        except Exception as err:  # noqa: BLE001 - a listing reports every failure and goes on
+            rows.append(f"{name:<28} cannot serve: {err}".splitlines()[0][:160])
+            continue
+        locked = f", locked: {', '.join(robot.locked_joints)}" if robot.locked_joints else ""
+        rows.append(f"{name:<28} nq={robot.nq:<3} nv={robot.nv:<3} frame={robot.frame_name}{locked}")
+    return rows

@@ -31,11 +31,10 @@ class DEFIC(Controller):
 
     The integral constant ``M(q(0)) qd(0)`` is omitted, as in (16); it is zero from rest.
 
-    The gain is ``K = K_I + 1/gamma^2``: the auxiliary input of (7) with ``gamma`` given, plain DEFIC without.
+    The gain is ``K = K_I`` (:class:`DEFICAuxiliary` adds ``1/gamma^2``).
 
     Args:
         momentum: ``"paper"`` (default) or ``"exact"``.
-        gamma: L2-gain parameter of the auxiliary input (7), > 0; ``None`` for none.
     """
 
     name = "defic"
@@ -48,13 +47,12 @@ class DEFIC(Controller):
         dt: float,
         K_I: float,
         momentum: MomentumForm = "paper",
-        gamma: float | None = None,
     ) -> None:
         super().__init__(robot, target, dt=dt, K_I=K_I)
         self.momentum = choice("momentum", momentum, MOMENTUM_FORMS)
-        self.gamma = None if gamma is None else positive("gamma", gamma)
-        #: The gain that multiplies both integrals: ``K_I + 1/gamma^2``.
-        self.gain = self.K_I + (0.0 if self.gamma is None else 1.0 / self.gamma**2)
+        self.gamma: float | None = None
+        #: The gain that multiplies both integrals: ``K_I``, or ``K_I + 1/gamma^2`` with the auxiliary input.
+        self.gain = self.K_I
         self._z_h = np.zeros(robot.nv)
         self._exact = self.momentum == "exact"
         self._crba_full = crba_fills_both_triangles()
@@ -86,12 +84,19 @@ class DEFIC(Controller):
 
     @property
     def gains(self) -> dict[str, Any]:
-        """``K_I``, ``momentum`` and ``gamma``."""
-        return {"K_I": self.K_I, "momentum": self.momentum, "gamma": self.gamma}
+        """``K_I``, ``momentum`` (and ``gamma`` with the auxiliary input)."""
+        out: dict[str, Any] = {"K_I": self.K_I, "momentum": self.momentum}
+        if self.gamma is not None:
+            out["gamma"] = self.gamma
+        return out
 
 
 class DEFICAuxiliary(DEFIC):
-    """DEFIC with the auxiliary input (7): :class:`DEFIC` whose ``gamma`` must be given."""
+    """DEFIC with the auxiliary input (7), ``f_u = -S / gamma^2``: DEFIC of gain ``K = K_I + 1/gamma^2``.
+
+    Args:
+        gamma: The L2-gain parameter of (7), > 0.
+    """
 
     name = "defic_aux"
 
@@ -105,4 +110,6 @@ class DEFICAuxiliary(DEFIC):
         gamma: float,
         momentum: MomentumForm = "paper",
     ) -> None:
-        super().__init__(robot, target, dt=dt, K_I=K_I, momentum=momentum, gamma=gamma)
+        super().__init__(robot, target, dt=dt, K_I=K_I, momentum=momentum)
+        self.gamma = positive("gamma", gamma)
+        self.gain = self.K_I + 1.0 / self.gamma**2

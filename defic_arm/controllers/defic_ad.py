@@ -69,9 +69,8 @@ class DEFICActiveDamping(DEFIC):
         b_hat: Any,
         damping: DampingSpace = "joint",
         momentum: MomentumForm = "paper",
-        gamma: float | None = None,
     ) -> None:
-        super().__init__(robot, target, dt=dt, K_I=K_I, momentum=momentum, gamma=gamma)
+        super().__init__(robot, target, dt=dt, K_I=K_I, momentum=momentum)
         self.damping = choice("damping", damping, DAMPING_SPACES)
         self._b_hat_given = b_hat
         if self.damping == "joint":

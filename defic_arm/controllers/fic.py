@@ -19,18 +19,16 @@ class FIC(Controller):
     .. math::  \\tau_{ref} = \\tau_{des} + K_I \\int (\\tau_{des} - J^T f_{ext})\\,dt + K_V \\dot q,
                \\qquad \\tau = -\\tau_{ref} + \\hat g(q)
 
-    With ``K_V = K_I * m_hat`` on one DOF this is DEFIC (4), term for term.
-
-    Args:
-        K_V: Velocity gain: scalar, diagonal (nv,) or matrix (nv, nv) [N m s/rad]; 0 for plain FIC.
+    With ``K_V = K_I * m_hat`` on one DOF this is DEFIC (4), term for term. ``fic`` has ``K_V = 0``;
+    :class:`FICActiveDamping` (``fic_ad``) takes it.
     """
 
     name = "fic"
 
-    def __init__(self, robot: Robot, target: ForceTarget, *, dt: float, K_I: float, K_V: Any = 0.0) -> None:
+    def __init__(self, robot: Robot, target: ForceTarget, *, dt: float, K_I: float) -> None:
         super().__init__(robot, target, dt=dt, K_I=K_I)
-        self._K_V_given = K_V
-        self.K_V = gain_matrix("K_V", K_V, robot.nv)
+        self._K_V_given: Any = 0.0
+        self.K_V: np.ndarray | float = 0.0
 
     def _reference(self, q: np.ndarray, v: np.ndarray, J: np.ndarray, tau_des: np.ndarray) -> np.ndarray:
         tau_ref = tau_des + self.K_I * self._z_force
@@ -38,16 +36,22 @@ class FIC(Controller):
             return tau_ref + self.K_V * v if self.K_V else tau_ref
         return tau_ref + self.K_V @ v
 
-    @property
-    def gains(self) -> dict[str, Any]:
-        """``K_I`` and ``K_V``."""
-        return {"K_I": self.K_I, "K_V": self._K_V_given}
-
 
 class FICActiveDamping(FIC):
-    """FIC with active damping, (11): :class:`FIC` with a velocity gain ``K_V`` that must be given."""
+    """FIC with active damping, (11).
+
+    Args:
+        K_V: Velocity gain: scalar, diagonal (nv,) or matrix (nv, nv) [N m s/rad].
+    """
 
     name = "fic_ad"
 
     def __init__(self, robot: Robot, target: ForceTarget, *, dt: float, K_I: float, K_V: Any) -> None:
-        super().__init__(robot, target, dt=dt, K_I=K_I, K_V=K_V)
+        super().__init__(robot, target, dt=dt, K_I=K_I)
+        self._K_V_given = K_V
+        self.K_V = gain_matrix("K_V", K_V, robot.nv)
+
+    @property
+    def gains(self) -> dict[str, Any]:
+        """``K_I`` and ``K_V``."""
+        return {"K_I": self.K_I, "K_V": self._K_V_given}

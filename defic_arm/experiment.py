@@ -1,0 +1,149 @@
+"""An experiment: a :class:`~defic_arm.scenario.Scenario` built into plant, nominal model, controller, contact
+and simulator, checked whole before it runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from defic_arm.contact import CompliantContact, Plane
+from defic_arm.controllers import Controller, controller_parameters, make_controller
+from defic_arm.conventions import push_force
+from defic_arm.errors import ConfigError
+from defic_arm.robot import Robot
+from defic_arm.scenario import Scenario, as_array, controller_gains
+from defic_arm.sensor import SensorSpec
+from defic_arm.simulator import Disturbance, Simulator
+from defic_arm.target import ForceTarget
+from defic_arm.trajectory import Trajectory
+from defic_arm.validation import positive
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """Everything a run needs, built and validated.
+
+    Attributes:
+        scenario: The settings it was built from.
+        plant: The simulated robot.
+        controller: The law, on its own nominal model (``controller.robot``).
+        simulator: The closed loop.
+        q0: Initial configuration (nq,).
+        duration: Simulated time [s].
+    """
+
+    scenario: Scenario
+    plant: Robot
+    controller: Controller
+    simulator: Simulator
+    q0: np.ndarray
+    duration: float
+
+    def run(self, *, progress: bool = False) -> Trajectory:
+        """Simulate; the trajectory's ``meta["scenario"]`` holds the settings."""
+        meta = {"scenario": self.scenario.to_dict(), "scenario_name": self.scenario.settings.get("name") or ""}
+        return self.simulator.run(self.duration, self.q0, progress=progress, meta=meta)
+
+
+def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
+    """Build a scenario into an :class:`Experiment`; every check runs here, before any simulation.
+
+    Args:
+        scenario: The settings.
+        controller: Registry name that replaces ``controller.name``. Each law gets the gains of
+            ``[controller]`` that it takes; the scenario's schema has already refused unknown gain names.
+    """
+    robot_cfg = scenario.section("robot")
+    plant = Robot.load(scenario.robot_spec, frame=robot_cfg["frame"], locked_joints=robot_cfg["locked_joints"])
+    q0 = plant.q_ref if robot_cfg["q0"] is None else plant.check_configuration(robot_cfg["q0"], "robot.q0")
+    sim_cfg = scenario.section("simulation")
+    duration = positive("simulation.duration", sim_cfg["duration"])
+    control_dt = positive("simulation.control_dt", sim_cfg["control_dt"])
+
+    contact = _contact(scenario, plant, q0)
+    target = _target(scenario, plant, contact)
+    nominal = plant.scaled(float(scenario.section("nominal")["mass_scale"]))
+    name, gains = controller_gains(scenario)
+    name = controller or name
+    # [controller] may hold the gains of several laws (so that --controller can switch): pass each its own.
+    accepted = controller_parameters(name)
+    law = make_controller(name, nominal, target, control_dt, **{k: v for k, v in gains.items() if k in accepted})
+
+    limit = sim_cfg["torque_limit"]
+    torque_limit = None if limit == "none" else limit if isinstance(limit, str) else as_array("torque_limit", limit)
+    sensor_cfg = scenario.section("sensor")
+    sensor = SensorSpec(
+        noise_std=sensor_cfg["noise_std"],
+        bias=tuple(as_array("sensor.bias", sensor_cfg["bias"]).tolist()),
+        cutoff_hz=sensor_cfg["cutoff_hz"],
+        delay=sensor_cfg["delay"],
+        rate_hz=sensor_cfg["rate_hz"],
+        seed=int(sensor_cfg["seed"]),
+    )
+    dist_cfg = scenario.section("disturbance")
+    disturbance = Disturbance(wrench=dist_cfg["wrench"], torque=dist_cfg["torque"])
+    simulator = Simulator(
+        plant,
+        law,
+        contact,
+        physics_dt=sim_cfg["physics_dt"],
+        sensor=sensor,
+        disturbance=disturbance,
+        torque_limit=torque_limit,
+        max_speed=sim_cfg["max_speed"],
+    )
+    simulator.prepare(q0)  # the physics step against the contact stiffness, before any run
+    return Experiment(scenario, plant, law, simulator, q0, duration)
+
+
+def _contact(scenario: Scenario, plant: Robot, q0: np.ndarray) -> CompliantContact | None:
+    cfg = scenario.section("surface")
+    if not cfg["enabled"]:
+        return None
+    if cfg["point"] is not None or cfg["normal"] is not None:
+        if cfg["point"] is None or cfg["normal"] is None:
+            raise ConfigError("[surface] takes both 'point' and 'normal', or 'gap' and 'direction'")
+        plane = Plane(point=as_array("surface.point", cfg["point"]), normal=as_array("surface.normal", cfg["normal"]))
+    else:
+        gap = positive("surface.gap", cfg["gap"], allow_zero=True)
+        direction = as_array("surface.direction", cfg["direction"])
+        norm = float(np.linalg.norm(direction)) if direction.shape == (3,) else 0.0
+        if norm < 1e-12:
+            raise ConfigError(f"surface.direction must be a non-zero 3-vector, got {cfg['direction']!r}")
+        direction = direction / norm
+        radius = float(cfg["radius"])
+        plane = Plane(point=plant.frame_position(q0) + (gap + radius) * direction, normal=-direction)
+    contact = CompliantContact(
+        plane,
+        stiffness=cfg["stiffness"],
+        restitution=cfg["restitution"],
+        friction=cfg["friction"],
+        radius=cfg["radius"],
+    )
+    if plane.signed_distance(plant.frame_position(q0)) < contact.radius:
+        raise ConfigError(
+            f"the contact frame {plant.frame_name!r} starts inside the surface (distance "
+            f"{plane.signed_distance(plant.frame_position(q0)):.4g} m < radius {contact.radius:g} m)"
+        )
+    return contact
+
+
+def _target(scenario: Scenario, plant: Robot, contact: CompliantContact | None) -> ForceTarget:
+    cfg = scenario.section("task")
+    if cfg["f_des"] is not None:
+        target = ForceTarget.from_value(as_array("task.f_des", cfg["f_des"]), plant.nv)
+    else:
+        if contact is None:
+            raise ConfigError("task.force needs a surface to press on; give task.f_des for free motion")
+        target = ForceTarget("force", push_force(contact.plane.normal, cfg["force"]))
+    if contact is not None and target.kind != "torque":
+        pressing = float(target.wrench[:3] @ contact.plane.normal)
+        if pressing <= 0.0:
+            raise ConfigError(
+                f"the desired force {target.wrench[:3].tolist()} does not press on the surface: its component "
+                f"along the outward normal {contact.plane.normal.tolist()} is {pressing:.4g} N, it must be > 0 "
+                "(f_des = force * normal, see defic_arm.conventions)"
+            )
+    return target
