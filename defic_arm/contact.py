@@ -39,8 +39,9 @@ from defic_arm.validation import finite_vector, positive, unit_vector
 MIN_RESTITUTION = math.exp(-2.0)
 
 #: Largest ``omega * physics_dt`` accepted, with ``omega = sqrt(k / m)``: the semi-implicit Euler step is
-#: stable below ``2 (sqrt(1 + zeta^2) - zeta)`` (about 1.7); 0.1 keeps about 30 steps in each contact and the
-#: restitution within a few percent of the one asked for.
+#: stable below ``2 (sqrt(1 + zeta^2) - zeta)`` (about 1.7); 0.1 keeps about 30 steps in each contact. The
+#: restitution's error is first order in ``omega * dt`` and grows as ``e`` falls: measured on the rail at
+#: ``omega * dt = 0.07``, -0.2 % for e = 0.9, -1.5 % for e = 0.597, -5 % for e = 0.3 (1 % at 0.014).
 MAX_OMEGA_DT = 0.1
 
 

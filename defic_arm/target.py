@@ -42,7 +42,12 @@ class ForceTarget:
     @classmethod
     def from_value(cls, value: np.ndarray | list[float], nv: int) -> ForceTarget:
         """Infer the kind from the size: 3 is a force, 6 a wrench, ``nv`` joint torques (6 = nv is a wrench)."""
-        arr = np.asarray(value, dtype=float).reshape(-1)
+        arr = np.asarray(value, dtype=float)
+        if arr.ndim != 1:
+            raise ConfigError(
+                f"desired force must have 3 (force), 6 (wrench) or nv={nv} (joint torques) entries in a flat "
+                f"vector, got shape {arr.shape}: {arr.tolist()!r}"
+            )
         if arr.size == 3:
             return cls("force", arr)
         if arr.size == 6:

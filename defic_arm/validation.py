@@ -27,9 +27,12 @@ def positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
 def finite_vector(name: str, value: Any, size: int | tuple[int, ...]) -> np.ndarray:
     """Return ``value`` as a float array of the given size (or one of the given sizes), all finite."""
     try:
-        arr = np.array(value, dtype=float).reshape(-1)
+        arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as err:
         raise ConfigError(f"{name} must be a vector of numbers, got {value!r}") from err
+    if arr.ndim > 1:
+        raise ConfigError(f"{name} must be a flat vector, got an array of shape {arr.shape}: {value!r}")
+    arr = arr.reshape(-1)
     sizes = (size,) if isinstance(size, int) else size
     if arr.size not in sizes:
         valid = " or ".join(str(s) for s in sizes)

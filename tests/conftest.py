@@ -1,0 +1,50 @@
+"""Shared fixtures: the paper's rail and the Panda, built once per session."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from defic_arm.experiment import Experiment, build
+from defic_arm.robot import Robot
+from defic_arm.scenario import Scenario, shipped_scenario
+from defic_arm.trajectory import Trajectory
+
+
+def rail_experiment(controller: str | None = None, overrides: list[str] | None = None) -> Experiment:
+    """The shipped Table I scenario, optionally with another law or settings."""
+    return build(Scenario.from_file(shipped_scenario("rail_1dof"), overrides), controller=controller)
+
+
+def run_rail(controller: str | None = None, overrides: list[str] | None = None) -> Trajectory:
+    return rail_experiment(controller, overrides).run()
+
+
+def panda_experiment(overrides: list[str] | None = None, controller: str | None = None) -> Experiment:
+    return build(Scenario.from_file(shipped_scenario("panda_wall"), overrides), controller=controller)
+
+
+def free_acceleration(traj: Trajectory, t0: float, t1: float) -> np.ndarray:
+    """Mean acceleration (v[k+1] - v[k]) / dt of the first joint over samples with t0 <= t < t1."""
+    k = np.nonzero((traj.t >= t0) & (traj.t < t1))[0]
+    return (traj.v[k + 1, 0] - traj.v[k, 0]) / traj.dt
+
+
+@pytest.fixture(scope="session")
+def panda() -> Robot:
+    return Robot.load("panda")
+
+
+@pytest.fixture(scope="session")
+def kinova() -> Robot:
+    return Robot.load("kinova")
+
+
+@pytest.fixture(scope="session")
+def rail() -> Robot:
+    return rail_experiment().plant
+
+
+@pytest.fixture(scope="session")
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20261213)

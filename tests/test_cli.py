@@ -1,0 +1,53 @@
+"""The command line, run as a user runs it: files written, exit codes, errors on stderr."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from defic_arm.cli import main
+from defic_arm.trajectory import Trajectory
+
+
+def test_simulate_writes_the_trajectory_and_the_summary(tmp_path, capsys):
+    code = main(["simulate", "rail_1dof", "--controller", "defic_ad", "--set", "simulation.duration=2.5",
+                 "--out", str(tmp_path), "--csv", "--quiet"])
+    assert code == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["controller"] == "defic_ad" and summary["diverged"] is None
+    assert abs(summary["final_force_error"]) < 1e-3
+    assert abs(summary["impact_speed"] - 0.2) < 1e-3
+    for key in ("impact_time", "settling_time", "peak_torque", "contact_losses", "tangential_drift"):
+        assert key in summary
+    traj = Trajectory.load(tmp_path / "trajectory.npz")
+    assert len(traj) == 2501
+    assert (tmp_path / "trajectory.csv").is_file() and (tmp_path / "run.png").stat().st_size > 10_000
+
+
+def test_a_diverging_run_exits_1_and_keeps_its_files(tmp_path):
+    assert main(["simulate", "rail_1dof", "--controller", "fic", "--out", str(tmp_path), "--quiet"]) == 1
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert "diverged between" in summary["diverged"]
+    assert len(Trajectory.load(tmp_path / "trajectory.npz")) == 251
+
+
+def test_paper_figure_5_writes_one_npz_per_curve_and_a_png(tmp_path):
+    assert main(["paper", "--figure", "5", "--out", str(tmp_path), "--quiet"]) == 0
+    assert {p.name for p in tmp_path.iterdir()} == {"fic.npz", "defic.npz", "fig5.png"}
+    defic = Trajectory.load(tmp_path / "defic.npz")
+    assert np.abs(defic.f_ext[-100:, 0] + 5.0).max() < 1e-3
+
+
+def test_user_errors_exit_2_with_the_message(tmp_path, capsys):
+    assert main(["simulate", "rail_1dof", "--set", "controller.K_I=-3", "--out", str(tmp_path)]) == 2
+    assert "K_I must be >= 0, got -3.0" in capsys.readouterr().err
+    assert not (tmp_path / "trajectory.npz").exists()
+
+
+def test_the_console_script_is_installed():
+    out = subprocess.run([sys.executable, "-m", "defic_arm.cli", "--help"], capture_output=True, text=True, check=True)
+    for command in ("simulate", "paper", "demo", "bench", "robots"):
+        assert command in out.stdout

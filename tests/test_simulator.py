@@ -1,0 +1,85 @@
+"""The simulator: checks before work, divergence reports, reproducibility, manifold integration."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import panda_experiment, rail_experiment
+
+from defic_arm.controllers import make_controller
+from defic_arm.errors import ConfigError, SimulationDivergedError
+from defic_arm.robot import Robot
+from defic_arm.simulator import Disturbance, Simulator
+from defic_arm.target import ForceTarget
+
+
+def test_a_diverging_run_says_when_and_keeps_the_partial_trajectory():
+    with pytest.raises(SimulationDivergedError, match=r"diverged between t=0\.2\d+ s and t=0\.2\d+ s \(control step") as info:
+        rail_experiment("fic").run()
+    err = info.value
+    traj = err.trajectory
+    assert len(traj) == err.step + 1
+    assert traj.t[-1] == pytest.approx(err.time)
+    assert np.all(np.isfinite(traj.q)) and np.all(np.isfinite(traj.tau))
+    assert traj.meta["controller"] == "fic"
+
+
+def test_nan_is_reported_as_divergence():
+    ex = rail_experiment("defic", ["simulation.max_speed=1e300"])
+    ex.simulator._dist_torque = lambda t: np.array([np.nan]) if t > 0.1 else np.zeros(1)
+    with pytest.raises(SimulationDivergedError, match="non-finite"):
+        ex.simulator.run(0.3)
+
+
+def test_control_step_must_be_a_multiple_of_the_physics_step():
+    with pytest.raises(ConfigError, match="control_dt=0.001 must be an integer multiple of physics_dt=3e-05"):
+        rail_experiment(None, ["simulation.physics_dt=3e-5"])
+
+
+def test_the_controller_must_not_share_the_plant_model(rail):
+    ctrl = make_controller("defic", rail, ForceTarget("force", [-5, 0, 0]), 1e-3, K_I=1.0)
+    with pytest.raises(ConfigError, match="the controller must use its own nominal model"):
+        Simulator(rail, ctrl)
+
+
+def test_bad_disturbance_shape_is_refused(rail):
+    ctrl = make_controller("defic", rail.copy(), ForceTarget("force", [-5, 0, 0]), 1e-3, K_I=1.0)
+    with pytest.raises(ConfigError, match="disturbance torque must have 1 entries, got 2"):
+        Simulator(rail, ctrl, disturbance=Disturbance(torque=[1.0, 2.0]))
+
+
+@pytest.mark.parametrize(("value", "message"), [("0.0", "duration must be > 0"), ("inf", "duration must be finite")])
+def test_bad_duration_is_refused(value, message):
+    with pytest.raises(ConfigError, match=message):
+        rail_experiment(None, [f"simulation.duration={value}"])
+
+
+def test_same_inputs_give_the_same_numbers():
+    runs = [panda_experiment(["simulation.duration=0.5", "sensor.noise_std=0.5", "sensor.seed=7"]).run() for _ in range(2)]
+    for name in ("q", "v", "tau", "f_ext", "f_meas"):
+        np.testing.assert_array_equal(getattr(runs[0], name), getattr(runs[1], name))
+
+
+def test_continuous_joints_stay_on_the_manifold(kinova):
+    """Kinova: nq = 9, nv = 6; pin.integrate keeps each (cos, sin) pair of unit norm."""
+    ctrl = make_controller("defic", kinova.copy(), ForceTarget("force", [0.0, 0.0, 5.0]), 1e-3, K_I=30.0)
+    traj = Simulator(kinova, ctrl, physics_dt=2e-4).run(0.3)
+    assert traj.q.shape == (301, 9) and traj.v.shape == (301, 6)
+    assert np.abs(traj.v).max() > 0.1
+    for j in range(1, kinova.model.njoints):
+        joint = kinova.model.joints[j]
+        if joint.nq == 2:
+            pair = traj.q[:, joint.idx_q : joint.idx_q + 2]
+            np.testing.assert_allclose(np.linalg.norm(pair, axis=1), 1.0, atol=1e-9)
+
+
+def test_torque_limit_from_the_urdf_clips_the_command():
+    ex = rail_experiment("fic", ["simulation.torque_limit=[200.0]", "simulation.max_speed=1e3"])
+    traj = ex.simulator.run(1.0)
+    assert np.abs(traj.tau).max() == pytest.approx(200.0)
+
+
+def test_zero_infinite_and_huge_effort_limits_mean_no_limit():
+    robot = Robot.load("ur5")
+    robot.model.effortLimit = np.array([0.0, np.inf, 1.7e308, 28.0, -1.0, 150.0])
+    np.testing.assert_array_equal(robot.effort_limit, [np.inf, np.inf, np.inf, 28.0, np.inf, 150.0])
