@@ -44,6 +44,8 @@ MIN_RESTITUTION = math.exp(-2.0)
 #: ``omega * dt = 0.07``, -0.2 % for e = 0.9, -1.5 % for e = 0.597, -5 % for e = 0.3 (1 % at 0.014).
 MAX_OMEGA_DT = 0.1
 
+_ZERO3 = np.zeros(3)
+
 
 def restitution(zeta: float) -> float:
     """Coefficient of restitution of the clamped spring-damper of damping ratio ``0 <= zeta < 1``."""
@@ -106,6 +108,8 @@ class CompliantContact:
         object.__setattr__(self, "radius", positive("tip radius", self.radius, allow_zero=True))
         object.__setattr__(self, "slip_velocity", positive("slip velocity", self.slip_velocity))
         object.__setattr__(self, "zeta", damping_ratio(float(self.restitution)))
+        # the tip touches when n . p < radius + n . p0
+        object.__setattr__(self, "_reach", self.radius + float(self.plane.normal @ self.plane.point))
 
     def damping(self, apparent_mass: float) -> float:
         """Damping ``c = 2 zeta sqrt(k m)`` [N s/m] that gives the restitution for a body of ``apparent_mass`` [kg]."""
@@ -118,25 +122,26 @@ class CompliantContact:
     def wrench(self, p: np.ndarray, pdot: np.ndarray, damping: float) -> np.ndarray | None:
         """Wrench (6,) that the plane exerts on the robot, about the frame origin, world-aligned; ``None`` if apart.
 
+        An inner-loop function: a handful of NumPy calls, no validation.
+
         Args:
             p: Position (3,) [m] of the contact frame's origin (the sphere's centre).
             pdot: Its velocity (3,) [m/s].
             damping: Normal damping [N s/m], from :meth:`damping`.
         """
         n = self.plane.normal
-        depth = self.radius - float(n @ (p - self.plane.point))
+        depth = self._reach - n @ p  # radius - n . (p - p0)
         if depth <= 0.0:
             return None
-        vn = float(n @ pdot)
+        vn = n @ pdot
         fn = self.stiffness * depth - damping * vn
         if fn <= 0.0:
             return None
-        force = fn * n
         if self.friction > 0.0:
-            vt = pdot - vn * n
-            force = force - (self.friction * fn / math.sqrt(float(vt @ vt) + self.slip_velocity**2)) * vt
-        out = np.zeros(6)
-        out[:3] = force
-        if self.radius > 0.0:
-            out[3:] = np.cross(-self.radius * n, force)
-        return out
+            # f_t = -mu fn v_t / sqrt(|v_t|^2 + v_eps^2), with v_t = pdot - vn n
+            s = self.friction * fn / math.sqrt(pdot @ pdot - vn * vn + self.slip_velocity**2)
+            force = (fn + s * vn) * n - s * pdot
+        else:
+            force = fn * n
+        torque = np.cross(-self.radius * n, force) if self.radius > 0.0 else _ZERO3
+        return np.concatenate((force, torque))

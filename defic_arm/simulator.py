@@ -168,70 +168,69 @@ class Simulator:
         v = plant.check_velocity(np.zeros(plant.nv) if v0 is None else v0, "v0").copy()
         self.prepare(q)
         n_steps = int(round(duration / self.control_dt)) + 1
-        log = _Log(n_steps, plant.nq, plant.nv)
         ctrl.reset(q, v)
         self.sensor.reset()
         live_states = ctrl.state_views()
-        state_log = {k: np.zeros((n_steps, plant.nv)) for k in live_states}
+        log = _Log(n_steps, plant.nq, plant.nv, tuple(live_states))
+        logged = (q, v, None, None, None, None, *live_states.values())  # slots 2-5 filled each tick
+        rows, taus = log.rows, log.tau
 
         model, data, fid = plant.model, plant.data, plant.frame_id
         vector_space = model.nq == model.nv
-        h, sub = self.physics_dt, self.substeps
+        h, sub, dt = self.physics_dt, self.substeps, self.control_dt
         contact, damping = self.contact, self.contact_damping
         lim = self.torque_limit
         dist_w, dist_tau = self._dist_wrench, self._dist_torque
+        measure = self.sensor.measure
+        max_speed2 = min(self.max_speed, 1e150) ** 2
         bar = _progress(n_steps, progress)
         zero6 = np.zeros(6)
-        t = 0.0
         for k in range(n_steps):
-            t = k * self.control_dt
-            # kinematics and contact at the sample
+            t = k * dt
+            # kinematics and contact at the sample; the log row holds the state before this tick's torque
             J, p, pdot, w = _contact_state(model, data, fid, q, v, contact, damping)
             wrench = zero6 if w is None else w
-            meas = self.sensor.measure(wrench)
-            log.q[k], log.v[k], log.f_ext[k], log.f_meas[k], log.p[k], log.pdot[k] = q, v, wrench, meas, p, pdot
-            for name, s in live_states.items():
-                state_log[name][k] = s
+            meas = measure(wrench)
+            np.concatenate((q, v, wrench, meas, p, pdot, *logged[6:]), out=rows[k])
             tau = ctrl.torque(q, v, meas)
             if lim is not None:
-                tau = np.clip(tau, -lim, lim)
-            log.tau[k] = tau
+                np.clip(tau, -lim, lim, out=tau)
+            taus[k] = tau
             if k == n_steps - 1:
                 break
             for s in range(sub):
                 if s:
                     J, p, pdot, w = _contact_state(model, data, fid, q, v, contact, damping)
-                tau_total = tau
-                if w is not None:
-                    tau_total = tau_total + J.T @ w
+                tau_total = tau if w is None else tau + J.T @ w
                 if dist_w is not None:
                     tau_total = tau_total + J.T @ dist_w(t + s * h)
                 if dist_tau is not None:
                     tau_total = tau_total + dist_tau(t + s * h)
                 a = pin.aba(model, data, q, v, tau_total)
-                v += h * a
+                a *= h  # a is Data's buffer, rewritten by the next call
+                v += a
                 if vector_space:
                     q += h * v
                 else:
                     q = pin.integrate(model, q, h * v)
-            speed = np.abs(v).max()
-            if not speed < self.max_speed:  # also catches NaN
+                    logged = (q, *logged[1:])
+            if not v @ v < max_speed2:  # also catches NaN
                 if bar is not None:
                     bar.close()
-                partial = log.trajectory(k + 1, state_log, self, meta)
+                speed = float(np.abs(v).max())
                 what = "non-finite" if not np.isfinite(speed) else f"{speed:.3g} (> max_speed {self.max_speed:g})"
                 raise SimulationDivergedError(
-                    f"simulation diverged between t={t:.4f} s and t={t + self.control_dt:.4f} s (control step {k}): "
+                    f"simulation diverged between t={t:.4f} s and t={t + dt:.4f} s (control step {k}): "
                     f"joint speed {what}; the partial trajectory ({k + 1} samples) is on this error's .trajectory",
                     time=t,
                     step=k,
-                    trajectory=partial,
+                    trajectory=log.trajectory(k + 1, self, meta),
                 )
             if bar is not None and k % 100 == 0:
                 bar.update(100)
         if bar is not None:
             bar.close()
-        return log.trajectory(n_steps, state_log, self, meta)
+        return log.trajectory(n_steps, self, meta)
 
 
 def _contact_state(
@@ -245,7 +244,9 @@ def _contact_state(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
     """Jacobian (6, nv), position (3,), velocity (3,) of the contact frame and the contact wrench (or None)."""
     pin.computeJointJacobians(model, data, q)
-    J = pin.getFrameJacobian(model, data, fid, WORLD_ALIGNED).reshape(6, -1)  # (6,) from eigenpy when nv == 1
+    J = pin.getFrameJacobian(model, data, fid, WORLD_ALIGNED)
+    if J.ndim == 1:
+        J = J.reshape(6, 1)  # eigenpy returns (6,) when nv == 1
     p = pin.updateFramePlacement(model, data, fid).translation
     pdot = J[:3] @ v
     w = None if contact is None else contact.wrench(p, pdot, damping)
@@ -253,23 +254,26 @@ def _contact_state(
 
 
 class _Log:
-    """Preallocated arrays of a run."""
+    """One preallocated row per control tick: ``q, v, f_ext, f_meas, ee_pos, ee_vel, states...``, and ``tau``."""
 
-    def __init__(self, n: int, nq: int, nv: int) -> None:
-        self.q = np.zeros((n, nq))
-        self.v = np.zeros((n, nv))
+    def __init__(self, n: int, nq: int, nv: int, state_names: tuple[str, ...]) -> None:
+        sizes = {"q": nq, "v": nv, "f_ext": 6, "f_meas": 6, "ee_pos": 3, "ee_vel": 3}
+        sizes |= {f"state_{name}": nv for name in state_names}
+        self.columns: dict[str, slice] = {}
+        start = 0
+        for name, size in sizes.items():
+            self.columns[name] = slice(start, start + size)
+            start += size
+        self.rows = np.zeros((n, start))
         self.tau = np.zeros((n, nv))
-        self.f_ext = np.zeros((n, 6))
-        self.f_meas = np.zeros((n, 6))
-        self.p = np.zeros((n, 3))
-        self.pdot = np.zeros((n, 3))
 
-    def trajectory(self, n: int, states: dict[str, np.ndarray], sim: Simulator, meta: dict[str, Any] | None) -> Trajectory:
+    def trajectory(self, n: int, sim: Simulator, meta: dict[str, Any] | None) -> Trajectory:
         ctrl, plant = sim.controller, sim.plant
         info: dict[str, Any] = {
             "robot": plant.model.name,
             "robot_source": plant.source.name or plant.source.urdf if plant.source else "",
             "frame": plant.frame_name,
+            "locked_joints": list(plant.locked_joints),
             "controller": ctrl.name,
             "gains": ctrl.gains,
             "control_dt": sim.control_dt,
@@ -288,16 +292,15 @@ class _Log:
             }
         info.update(meta or {})
         plane = sim.contact.plane if sim.contact is not None else None
+
+        def col(name: str) -> np.ndarray:
+            return self.rows[:n, self.columns[name]].copy()
+
         return Trajectory(
             t=np.arange(n) * sim.control_dt,
-            q=self.q[:n].copy(),
-            v=self.v[:n].copy(),
             tau=self.tau[:n].copy(),
-            f_ext=self.f_ext[:n].copy(),
-            f_meas=self.f_meas[:n].copy(),
-            ee_pos=self.p[:n].copy(),
-            ee_vel=self.pdot[:n].copy(),
-            states={k: s[:n].copy() for k, s in states.items()},
+            **{name: col(name) for name in ("q", "v", "f_ext", "f_meas", "ee_pos", "ee_vel")},
+            states={name[len("state_") :]: col(name) for name in self.columns if name.startswith("state_")},
             f_des=ctrl.target.wrench,
             surface_point=plane.point.copy() if plane else np.full(3, np.nan),
             surface_normal=plane.normal.copy() if plane else np.full(3, np.nan),

@@ -75,6 +75,8 @@ class Controller(ABC):
         self._z_force = np.zeros(robot.nv)
         self._q0 = robot.q_ref.copy()
         self._tau_des_const = target.kind == "torque"
+        self._f_des6 = target.wrench  # (6,): tau_des = J^T f_des6 for a force or wrench target
+        self._one_dof = robot.nv == 1
 
     # ------------------------------------------------------------------ the contract
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -89,11 +91,20 @@ class Controller(ABC):
         The inner-loop entry point: inputs are not validated (the simulator checked them once).
         """
         model, data = self.robot.model, self.robot.data
-        J = pin.computeFrameJacobian(model, data, q, self.robot.frame_id, WORLD_ALIGNED).reshape(6, -1)  # (6, nv)
+        J = pin.computeFrameJacobian(model, data, q, self.robot.frame_id, WORLD_ALIGNED)
+        if self._one_dof:
+            J = J.reshape(6, 1)  # eigenpy returns (6,) when nv == 1
         g = pin.computeGeneralizedGravity(model, data, q)
-        tau_des = self.target.value if self._tau_des_const else self.target.joint_torque(J)
+        JT = J.T  # (nv, 6)
+        if self._tau_des_const:
+            tau_des = self.target.value
+            eps = tau_des - JT @ wrench_contact_world
+        else:
+            tau_des = JT @ self._f_des6
+            eps = JT @ (self._f_des6 - wrench_contact_world)  # tau_des - J^T f_ext
         tau_ref = self._reference(q, v, J, tau_des)
-        self._z_force += self.dt * (tau_des - J.T @ wrench_contact_world)
+        eps *= self.dt
+        self._z_force += eps
         return g - tau_ref
 
     @property

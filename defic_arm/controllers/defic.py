@@ -56,6 +56,7 @@ class DEFIC(Controller):
         self._z_h = np.zeros(robot.nv)
         self._exact = self.momentum == "exact"
         self._crba_full = crba_fills_both_triangles()
+        self._half_dt = 0.5 * self.dt
         # On a model whose inertia cannot change (prismatic joints only), C = 0: skip computing it.
         self._constant_inertia = all(j.shortname().startswith("JointModelP") for j in robot.model.joints[1:])
 
@@ -66,21 +67,25 @@ class DEFIC(Controller):
         return {"z_momentum": self._z_h}
 
     def _momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """``M_hat(q) v - int(h)``; advances ``int(h)`` by ``dt``."""
+        """``M_hat(q) v - int(h)`` (a fresh array); advances ``int(h)`` by ``dt``."""
         model, data = self.robot.model, self.robot.data
         M = pin.crba(model, data, q)
-        Mv = M @ v if self._crba_full else np.triu(M) @ v + np.triu(M, 1).T @ v
+        p = M @ v if self._crba_full else np.triu(M) @ v + np.triu(M, 1).T @ v
+        p -= self._z_h
         if not self._constant_inertia:
             C = pin.computeCoriolisMatrix(model, data, q, v)
-            CTv = v @ C
-            h = CTv if self._exact else 0.5 * (C @ v + CTv)
-            p = Mv - self._z_h
-            self._z_h += self.dt * h
-            return p
-        return Mv - self._z_h
+            if self._exact:
+                self._z_h += (self.dt * v) @ C  # dt C^T v
+            else:
+                self._z_h += (C + C.T) @ (self._half_dt * v)  # dt/2 Mdot v
+        return p
 
     def _reference(self, q: np.ndarray, v: np.ndarray, J: np.ndarray, tau_des: np.ndarray) -> np.ndarray:
-        return tau_des + self.gain * (self._z_force + self._momentum(q, v))
+        s = self._momentum(q, v)
+        s += self._z_force
+        s *= self.gain
+        s += tau_des
+        return s
 
     @property
     def gains(self) -> dict[str, Any]:

@@ -96,7 +96,13 @@ class DEFICActiveDamping(DEFIC):
             Bv = J.T @ (self._B_x @ (J @ v))
             z_B = self._z_B.copy()
             self._z_B += self.dt * Bv
-        return tau_des + Bv + self.gain * (self._z_force + z_B + self._momentum(q, v))
+        s = self._momentum(q, v)
+        s += self._z_force
+        s += z_B
+        s *= self.gain
+        s += tau_des
+        s += Bv
+        return s
 
     @property
     def gains(self) -> dict[str, Any]:
