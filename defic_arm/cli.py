@@ -52,6 +52,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=int, default=5, help="repeats; medians are reported (default 5)")
     p.set_defaults(func=_bench)
 
+    p = sub.add_parser("view", help="write the meshcat animation (self-contained HTML) of a saved trajectory")
+    p.add_argument("trajectory", help="a trajectory.npz written by simulate, paper or demo")
+    p.add_argument("--out", help="HTML file to write (default: the trajectory's path with .html)")
+    p.add_argument("--live", action="store_true", help="also serve it in a live meshcat viewer (Ctrl-C to stop)")
+    p.set_defaults(func=_view)
+
     p = sub.add_parser("robots", help="list the robots that can be loaded and the contact frame each would use")
     p.set_defaults(func=_robots)
     return parser
@@ -96,6 +102,27 @@ def _bench(args: argparse.Namespace) -> int:
     report = run_benchmark(ticks=args.ticks, repeats=args.repeats)
     print(report.table())
     print(json.dumps(report.to_dict(), indent=2))
+    return 0
+
+
+def _view(args: argparse.Namespace) -> int:
+    from defic_arm.run import robot_of, view
+
+    path = view(args.trajectory, args.out)
+    print(f"wrote {path} (open it in a browser: no server needed)")
+    if args.live:
+        import time
+
+        from defic_arm.trajectory import Trajectory
+        from defic_arm.viz import show
+
+        traj = Trajectory.load(args.trajectory)
+        show(robot_of(traj), traj, open_browser=False)
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            pass
     return 0
 
 

@@ -8,8 +8,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from defic_arm.analysis import Summary, summarize
-from defic_arm.errors import SimulationDivergedError
+from defic_arm.errors import SimulationDivergedError, TrajectoryFormatError
 from defic_arm.experiment import build
+from defic_arm.robot import Robot
 from defic_arm.scenario import Scenario, shipped_scenario
 from defic_arm.trajectory import Trajectory
 
@@ -86,6 +87,27 @@ def run_scenario(
 
         files.append(export_html(experiment.plant, traj, out / "run.html"))
     return RunResult(traj, summary, tuple(files), diverged)
+
+
+def robot_of(trajectory: Trajectory) -> Robot:
+    """Load again the robot a trajectory was recorded on (its name or URDF, frame and locked joints).
+
+    Raises:
+        TrajectoryFormatError: The trajectory does not say which robot it came from.
+    """
+    meta = trajectory.meta
+    if not meta.get("robot_source"):
+        raise TrajectoryFormatError("the trajectory does not name its robot (meta 'robot_source' is missing)")
+    return Robot.load(meta["robot_source"], frame=meta.get("frame"), locked_joints=meta.get("locked_joints", "auto"))
+
+
+def view(path: str | os.PathLike[str], out: str | os.PathLike[str] | None = None) -> Path:
+    """Write the meshcat animation of a saved trajectory next to it (``run.npz`` -> ``run.html``) or to ``out``."""
+    from defic_arm.viz import export_html
+
+    traj = Trajectory.load(path)
+    target = Path(out) if out is not None else Path(path).with_suffix(".html")
+    return export_html(robot_of(traj), traj, target)
 
 
 def demo(out: str | os.PathLike[str], *, progress: bool = False) -> list[Path]:

@@ -24,6 +24,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -119,6 +120,8 @@ class Trajectory:
         path = Path(path)
         if not path.is_file():
             raise TrajectoryFormatError(f"no such trajectory file: {str(path)!r}")
+        if not zipfile.is_zipfile(path):
+            raise TrajectoryFormatError(f"{str(path)!r} is not a defic_arm trajectory: it is not an .npz archive")
         try:
             with np.load(path, allow_pickle=False) as npz:
                 data = {k: npz[k] for k in npz.files}

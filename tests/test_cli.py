@@ -51,3 +51,26 @@ def test_the_console_script_is_installed():
     out = subprocess.run([sys.executable, "-m", "defic_arm.cli", "--help"], capture_output=True, text=True, check=True)
     for command in ("simulate", "paper", "demo", "bench", "robots"):
         assert command in out.stdout
+
+
+def test_view_refuses_what_is_not_a_trajectory(tmp_path, capsys):
+    (tmp_path / "x.npz").write_text("not a trajectory")
+    assert main(["view", str(tmp_path / "x.npz")]) == 2
+    assert "is not a defic_arm trajectory" in capsys.readouterr().err
+    np.savez(tmp_path / "y.npz", q=np.zeros(3))
+    assert main(["view", str(tmp_path / "y.npz")]) == 2
+    assert "it has no 'header'" in capsys.readouterr().err
+
+
+def test_the_demo_writes_figures_a_run_and_its_animation(tmp_path):
+    """The main job, as `make demo` runs it."""
+    assert main(["demo", "--out", str(tmp_path), "--quiet"]) == 0
+    for rel in ("paper_fig5/fig5.png", "paper_fig6/defic_ad.npz", "panda_wall/summary.json", "panda_wall/run.png"):
+        assert (tmp_path / rel).is_file(), rel
+    page = (tmp_path / "panda_wall/run.html").read_text()
+    assert len(page) > 1_000_000 and "<script" in page
+    summary = json.loads((tmp_path / "panda_wall/summary.json").read_text())
+    assert abs(summary["final_force_error_rel"]) < 0.02
+    # view writes the same animation from the saved trajectory alone
+    assert main(["view", str(tmp_path / "panda_wall/trajectory.npz"), "--out", str(tmp_path / "again.html")]) == 0
+    assert (tmp_path / "again.html").stat().st_size > 1_000_000
