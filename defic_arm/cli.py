@@ -26,7 +26,11 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("simulate", help="run a scenario, write trajectory.npz, summary.json and plots")
-    p.add_argument("scenario", help="a scenario TOML file, or the name of one in robots/ (rail_1dof, panda_wall)")
+    p.add_argument("scenario", nargs="?", help="a scenario TOML file, or the name of one in robots/ (rail_1dof, panda_wall)")
+    p.add_argument("--robot", help="instead of a scenario: any example-robot-data name or URDF path")
+    p.add_argument("--frame", help="with --robot: the contact frame (default: the package's tool-frame rule)")
+    p.add_argument("--force", type=float, default=10.0, help="with --robot: pushing force [N] (default 10)")
+    p.add_argument("--direction", help="with --robot: x,y,z from the tool to the surface (default: a table below)")
     p.add_argument("--controller", help="law to run instead of the scenario's (fic, fic_ad, defic, defic_aux, defic_ad)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a setting")
     p.add_argument("--out", required=True, help="output folder")
@@ -64,11 +68,25 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    from defic_arm.errors import ConfigError
     from defic_arm.run import run_scenario
+    from defic_arm.scenario import Scenario
 
+    if (args.scenario is None) == (args.robot is None):
+        raise ConfigError("simulate takes a SCENARIO or --robot NAME_OR_URDF (one of the two)")
+    scenario = args.scenario
+    if args.robot is not None:
+        direction = None
+        if args.direction is not None:
+            try:
+                direction = [float(x) for x in args.direction.split(",")]
+            except ValueError as err:
+                raise ConfigError(f"--direction takes x,y,z, got {args.direction!r}") from err
+        scenario = Scenario.for_robot(args.robot, frame=args.frame, force=args.force, direction=direction,
+                                      overrides=args.set)
     result = run_scenario(
-        args.scenario, args.out, controller=args.controller, overrides=args.set, html=args.html, csv=args.csv,
-        progress=not args.quiet,
+        scenario, args.out, controller=args.controller, overrides=None if args.robot else args.set, html=args.html,
+        csv=args.csv, progress=not args.quiet,
     )
     if not args.quiet:
         print(result.table())

@@ -4,6 +4,7 @@ and simulator, checked whole before it runs.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,6 +13,7 @@ from defic_arm.contact import CompliantContact, Plane
 from defic_arm.controllers import Controller, controller_parameters, make_controller
 from defic_arm.conventions import push_force
 from defic_arm.errors import ConfigError
+from defic_arm.posture import choose_posture
 from defic_arm.robot import Robot
 from defic_arm.scenario import Scenario, as_array, controller_gains
 from defic_arm.sensor import SensorSpec
@@ -57,12 +59,21 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
     """
     robot_cfg = scenario.section("robot")
     plant = Robot.load(scenario.robot_spec, frame=robot_cfg["frame"], locked_joints=robot_cfg["locked_joints"])
-    q0 = plant.q_ref if robot_cfg["q0"] is None else plant.check_configuration(robot_cfg["q0"], "robot.q0")
+    surface = scenario.section("surface")
+    if surface["normal"] is not None:  # a plane given by point and normal: the tool must push against it
+        direction = -as_array("surface.normal", surface["normal"])
+    elif surface["direction"] == "auto":
+        direction = None
+    else:
+        direction = as_array("surface.direction", surface["direction"])
+    given_q0 = None if robot_cfg["q0"] == "auto" else plant.check_configuration(robot_cfg["q0"], "robot.q0")
+    posture = choose_posture(plant, direction, given_q0) if surface["enabled"] else None
+    q0 = posture.q if posture is not None else (plant.q_ref if given_q0 is None else given_q0)
     sim_cfg = scenario.section("simulation")
     duration = positive("simulation.duration", sim_cfg["duration"])
     control_dt = positive("simulation.control_dt", sim_cfg["control_dt"])
 
-    contact = _contact(scenario, plant, q0)
+    contact = _contact(scenario, plant, q0, None if posture is None else posture.direction)
     target = _target(scenario, plant, contact)
     nominal = plant.scaled(float(scenario.section("nominal")["mass_scale"]))
     name, gains = controller_gains(scenario)
@@ -84,11 +95,14 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
     )
     dist_cfg = scenario.section("disturbance")
     disturbance = Disturbance(wrench=dist_cfg["wrench"], torque=dist_cfg["torque"])
+    physics_dt = sim_cfg["physics_dt"]
+    if physics_dt == "auto":
+        physics_dt = _auto_physics_dt(plant, q0, contact, control_dt)
     simulator = Simulator(
         plant,
         law,
         contact,
-        physics_dt=sim_cfg["physics_dt"],
+        physics_dt=physics_dt,
         sensor=sensor,
         disturbance=disturbance,
         torque_limit=torque_limit,
@@ -98,7 +112,16 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
     return Experiment(scenario, plant, law, simulator, q0, duration)
 
 
-def _contact(scenario: Scenario, plant: Robot, q0: np.ndarray) -> CompliantContact | None:
+def _auto_physics_dt(plant: Robot, q0: np.ndarray, contact: CompliantContact | None, control_dt: float) -> float:
+    """The largest ``control_dt / n``, ``n >= 5``, within the contact's step bound."""
+    substeps = 5
+    if contact is not None:
+        h_max = contact.max_physics_dt(plant.apparent_mass(q0, contact.plane.normal))
+        substeps = max(substeps, math.ceil(control_dt / h_max * (1 - 1e-12)))
+    return control_dt / substeps
+
+
+def _contact(scenario: Scenario, plant: Robot, q0: np.ndarray, direction: np.ndarray | None) -> CompliantContact | None:
     cfg = scenario.section("surface")
     if not cfg["enabled"]:
         return None
@@ -108,8 +131,7 @@ def _contact(scenario: Scenario, plant: Robot, q0: np.ndarray) -> CompliantConta
         plane = Plane(point=as_array("surface.point", cfg["point"]), normal=as_array("surface.normal", cfg["normal"]))
     else:
         gap = positive("surface.gap", cfg["gap"], allow_zero=True)
-        direction = as_array("surface.direction", cfg["direction"])
-        norm = float(np.linalg.norm(direction)) if direction.shape == (3,) else 0.0
+        norm = float(np.linalg.norm(direction)) if direction is not None and direction.shape == (3,) else 0.0
         if norm < 1e-12:
             raise ConfigError(f"surface.direction must be a non-zero 3-vector, got {cfg['direction']!r}")
         direction = direction / norm

@@ -111,9 +111,26 @@ def resolve_source(name_or_urdf: str | os.PathLike[str]) -> RobotSource:
 
 def _build_full_model(source: RobotSource) -> pin.Model:
     try:
-        return pin.buildModelFromUrdf(source.urdf)
+        model = pin.buildModelFromUrdf(source.urdf)
     except (RuntimeError, ValueError) as err:
         raise RobotLoadError(f"malformed URDF {source.urdf!r}: {err}") from err
+    _rename_clashing_joints(model)
+    return model
+
+
+def _rename_clashing_joints(model: pin.Model) -> None:
+    """Rename a joint that has a link's name to ``<name>_joint`` (SO-100's ``gripper``).
+
+    Pinocchio cannot lock such a joint (``buildReducedModel`` finds two frames of that name).
+    """
+    bodies = {f.name for f in model.frames if f.type == pin.FrameType.BODY}
+    for j in range(1, model.njoints):
+        name = model.names[j]
+        if name in bodies:
+            for f in model.frames:
+                if f.type == pin.FrameType.JOINT and f.name == name:
+                    f.name = f"{name}_joint"
+            model.names[j] = f"{name}_joint"
 
 
 def _reference_configuration(model: pin.Model, source: RobotSource) -> np.ndarray:

@@ -15,11 +15,17 @@ A scenario has these sections (every key but ``robot.name``/``robot.urdf`` has a
 The surface can be placed relative to the tool: ``gap`` [m] along the unit ``direction`` from the contact
 frame at ``q0``, facing the tool (outward normal ``-direction``). ``task.force`` then gives
 ``f_des = force * normal`` (:mod:`defic_arm.conventions`).
+
+``"auto"`` values: ``robot.q0`` and ``surface.direction`` follow :mod:`defic_arm.posture` (the reference
+posture unless it is near a singularity; a table below the tool unless the arm cannot push down);
+``simulation.physics_dt`` is the largest integer fraction of ``control_dt``, at most a fifth of it, that the
+contact's stiffness allows (:meth:`CompliantContact.max_physics_dt`).
 """
 
 from __future__ import annotations
 
 import copy
+import os
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,13 +46,13 @@ _REQUIRED = object()
 SCHEMA: dict[str, dict[str, Any]] = {
     "name": {"": None},
     "description": {"": None},
-    "robot": {"name": None, "urdf": None, "frame": None, "locked_joints": "auto", "q0": None},
+    "robot": {"name": None, "urdf": None, "frame": None, "locked_joints": "auto", "q0": "auto"},
     "surface": {
         "enabled": True,
         "point": None,
         "normal": None,
         "gap": 0.05,
-        "direction": [0.0, 0.0, -1.0],
+        "direction": "auto",
         "stiffness": 1e5,
         "restitution": 0.5,
         "friction": 0.0,
@@ -66,7 +72,7 @@ SCHEMA: dict[str, dict[str, Any]] = {
     "simulation": {
         "duration": 2.0,
         "control_dt": 1e-3,
-        "physics_dt": 2e-4,
+        "physics_dt": "auto",
         "torque_limit": "none",
         "max_speed": 1e3,
     },
@@ -132,6 +138,29 @@ class Scenario:
         if (robot["name"] is None) == (robot["urdf"] is None):
             raise ConfigError("[robot] needs exactly one of 'name' (example-robot-data) or 'urdf' (a path)")
         return cls(settings=settings, base_dir=Path(base_dir))
+
+    @classmethod
+    def for_robot(
+        cls,
+        robot: str,
+        *,
+        frame: str | None = None,
+        force: float = 10.0,
+        direction: list[float] | None = None,
+        overrides: list[str] | None = None,
+    ) -> Scenario:
+        """A scenario for any arm with no file: push with ``force`` [N] on a surface 5 cm from the tool.
+
+        Every other setting keeps its :data:`SCHEMA` default ("auto" posture, direction and physics step).
+        ``robot`` is an example-robot-data name or a URDF path.
+        """
+        key = "urdf" if robot.lower().endswith(".urdf") or os.sep in robot else "name"
+        raw: dict[str, Any] = {"name": Path(robot).stem, "robot": {key: robot}, "task": {"force": force}}
+        if frame is not None:
+            raw["robot"]["frame"] = frame
+        if direction is not None:
+            raw["surface"] = {"direction": list(direction)}
+        return cls.from_dict(raw, base_dir=Path.cwd(), overrides=overrides)
 
     def with_overrides(self, overrides: list[str]) -> Scenario:
         """A copy with ``section.key=value`` overrides applied (and validated)."""

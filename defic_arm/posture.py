@@ -1,0 +1,105 @@
+"""Starting posture and push direction for an arm that comes with no scenario.
+
+The rules, in order:
+
+1. **Posture.** The robot's reference posture (the SRDF's, else neutral) if its tool is well clear of
+   singularities: the smallest singular value of the tool's translational Jacobian is at least
+   :data:`CLEAR_RATIO` of the best one found among :data:`N_CANDIDATES` seeded random postures within the
+   joint limits. Otherwise the best of those candidates. Same robot, same posture: the search is seeded.
+2. **Direction.** The surface lies along the given direction from the tool (default: below it, ``-z``, a
+   table). If the arm cannot push that way from the posture (apparent mass along it above
+   :data:`MAX_APPARENT_MASS` times the smallest one over the axis directions: a planar arm and a vertical
+   push), the first axis direction of :data:`FALLBACK_DIRECTIONS` it can push along is used instead, unless
+   the direction was asked for explicitly, which is then an error.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from defic_arm.errors import ConfigError
+from defic_arm.robot import Robot
+
+CLEAR_RATIO = 0.5
+N_CANDIDATES = 256
+MAX_APPARENT_MASS = 20.0
+FALLBACK_DIRECTIONS = ((0, 0, -1), (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1))
+_SEED = 20240601
+
+
+@dataclass(frozen=True)
+class Posture:
+    """A chosen start.
+
+    Attributes:
+        q: Configuration (nq,).
+        direction: Unit direction (3,) from the tool to the surface.
+        source: ``"reference"`` or ``"search"``.
+        sigma_min: Smallest singular value of the tool's translational Jacobian at ``q`` [m/rad].
+    """
+
+    q: np.ndarray
+    direction: np.ndarray
+    source: str
+    sigma_min: float
+
+
+def _sigma_min(robot: Robot, q: np.ndarray) -> float:
+    J = robot.frame_jacobian(q)[:3]
+    return float(np.linalg.svd(J, compute_uv=False)[min(3, robot.nv) - 1])
+
+
+def _inverse_mass(robot: Robot, q: np.ndarray, direction: np.ndarray) -> float:
+    J = robot.frame_jacobian(q)[:3]
+    return float(direction @ J @ np.linalg.solve(robot.mass_matrix(q), J.T @ direction))
+
+
+def _candidates(robot: Robot, n: int) -> list[np.ndarray]:
+    model = robot.model
+    lo = np.where(np.isfinite(model.lowerPositionLimit), model.lowerPositionLimit, -np.pi)
+    hi = np.where(np.isfinite(model.upperPositionLimit), model.upperPositionLimit, np.pi)
+    lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
+    rng = np.random.default_rng(_SEED)
+    out = []
+    for _ in range(n):
+        # pin.randomConfiguration draws from its own generator: draw the tangent vector here, seeded
+        u = rng.uniform(size=model.nq)
+        q = lo + u * (hi - lo)
+        out.append(pin.normalize(model, q))
+    return out
+
+
+def choose_posture(robot: Robot, direction: np.ndarray | None = None, q: np.ndarray | None = None) -> Posture:
+    """Apply the module's rules; ``direction=None`` means the default (a table below) with fallbacks.
+
+    Raises:
+        ConfigError: The given direction cannot be pushed along from any posture tried.
+    """
+    candidates = _candidates(robot, N_CANDIDATES)
+    if q is None:
+        scores = [_sigma_min(robot, c) for c in candidates]
+        best = int(np.argmax(scores))
+        ref_score = _sigma_min(robot, robot.q_ref)
+        if ref_score >= CLEAR_RATIO * scores[best]:
+            q, source, sigma = robot.q_ref.copy(), "reference", ref_score
+        else:
+            q, source, sigma = candidates[best], "search", scores[best]
+    else:
+        source, sigma = "given", _sigma_min(robot, q)
+    asked = direction is not None
+    tried = [np.asarray(direction, dtype=float)] if asked else [np.array(d, dtype=float) for d in FALLBACK_DIRECTIONS]
+    tried = [d / np.linalg.norm(d) for d in tried]
+    inv = {tuple(d): _inverse_mass(robot, q, d) for d in (np.array(a, dtype=float) for a in FALLBACK_DIRECTIONS)}
+    best_inv = max(inv.values())
+    for d in tried:
+        if _inverse_mass(robot, q, d) * MAX_APPARENT_MASS >= best_inv and best_inv > 1e-9:
+            return Posture(q=q, direction=d, source=source, sigma_min=sigma)
+    raise ConfigError(
+        f"robot {robot.model.name!r} cannot push along {tried[0].round(3).tolist()} from its start posture: its tool "
+        f"barely moves that way (apparent mass {1 / max(_inverse_mass(robot, q, tried[0]), 1e-30):.3g} kg); "
+        f"directions it can push along: "
+        + ", ".join(str(list(k)) for k, v in inv.items() if v * MAX_APPARENT_MASS >= best_inv)
+    )
