@@ -144,6 +144,12 @@ def _contact(scenario: Scenario, plant: Robot, q0: np.ndarray, direction: np.nda
         friction=cfg["friction"],
         radius=cfg["radius"],
     )
+    base, reach = plant.reach()
+    if abs(plane.signed_distance(base)) > reach + contact.radius:
+        raise ConfigError(
+            f"the surface is out of reach: it lies {abs(plane.signed_distance(base)):.3g} m from the base of "
+            f"{plant.model.name!r}, whose contact frame reaches {reach:.3g} m at most"
+        )
     if plane.signed_distance(plant.frame_position(q0)) < contact.radius:
         raise ConfigError(
             f"the contact frame {plant.frame_name!r} starts inside the surface (distance "

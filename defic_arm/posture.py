@@ -97,9 +97,10 @@ def choose_posture(robot: Robot, direction: np.ndarray | None = None, q: np.ndar
     for d in tried:
         if _inverse_mass(robot, q, d) * MAX_APPARENT_MASS >= best_inv and best_inv > 1e-9:
             return Posture(q=q, direction=d, source=source, sigma_min=sigma)
+    inv_asked = _inverse_mass(robot, q, tried[0])
+    mass = f"{1 / inv_asked:.3g} kg" if inv_asked > 1e-12 else "infinite"
+    feasible = [str([int(c) for c in k]) for k, v in inv.items() if v * MAX_APPARENT_MASS >= best_inv]
     raise ConfigError(
         f"robot {robot.model.name!r} cannot push along {tried[0].round(3).tolist()} from its start posture: its tool "
-        f"barely moves that way (apparent mass {1 / max(_inverse_mass(robot, q, tried[0]), 1e-30):.3g} kg); "
-        f"directions it can push along: "
-        + ", ".join(str(list(k)) for k, v in inv.items() if v * MAX_APPARENT_MASS >= best_inv)
+        f"barely moves that way (apparent mass {mass}); directions it can push along: {', '.join(feasible) or 'none'}"
     )

@@ -411,6 +411,30 @@ class Robot:
             )
         return 1.0 / inv_mass
 
+    def reach(self) -> tuple[np.ndarray, float]:
+        """A ball that holds every position the contact frame can take: centre (3,) [m] and radius [m].
+
+        The centre is the first joint's origin (the base), the radius the sum of the distances between
+        successive joints on the chain to the contact frame, plus the frame's own offset and the travel of
+        prismatic joints (infinite if unlimited): an upper bound.
+        """
+        frame = self.model.frames[self.frame_id]
+        chain = []
+        j = frame.parentJoint
+        while j > 0:
+            chain.append(j)
+            j = self.model.parents[j]
+        radius = float(np.linalg.norm(frame.placement.translation))
+        radius += sum(float(np.linalg.norm(self.model.jointPlacements[j].translation)) for j in chain[:-1])
+        for j in chain:  # a prismatic joint adds its travel
+            joint = self.model.joints[j]
+            if joint.shortname().startswith("JointModelP"):
+                lo = self.model.lowerPositionLimit[joint.idx_q]
+                hi = self.model.upperPositionLimit[joint.idx_q]
+                radius += float(max(abs(lo), abs(hi)))
+        base = self.model.jointPlacements[chain[-1]].translation.copy() if chain else np.zeros(3)
+        return base, radius
+
     def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
         """Kinetic energy ``1/2 v^T M v`` [J]."""
         return float(pin.computeKineticEnergy(self.model, self.data, q, v))

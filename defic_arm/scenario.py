@@ -67,6 +67,7 @@ SCHEMA: dict[str, dict[str, Any]] = {
         "gamma": None,
         "b_hat": None,
         "damping": None,
+        "null_damping": None,
     },
     "nominal": {"mass_scale": 1.0},
     "simulation": {
@@ -80,6 +81,9 @@ SCHEMA: dict[str, dict[str, Any]] = {
     "disturbance": {"wrench": None, "torque": None},
 }
 _TOP_LEVEL_VALUES = ("name", "description")
+
+#: The law of :meth:`Scenario.for_robot`: DEFIC with active damping in joint space, ``B = diag(M_hat(q0)) / 50 ms``.
+FOR_ROBOT_CONTROLLER: dict[str, Any] = {"name": "defic_ad", "K_I": 50.0, "damping": "joint", "b_hat": "auto"}
 
 
 @dataclass(frozen=True)
@@ -151,15 +155,23 @@ class Scenario:
     ) -> Scenario:
         """A scenario for any arm with no file: push with ``force`` [N] on a surface 5 cm from the tool.
 
-        Every other setting keeps its :data:`SCHEMA` default ("auto" posture, direction and physics step).
-        ``robot`` is an example-robot-data name or a URDF path.
+        The surface has Coulomb friction 0.3 and the law is :data:`FOR_ROBOT_CONTROLLER`, DEFIC with
+        mass-proportional joint damping (12), which damps the approach, the tangent directions and the null
+        space of redundant arms alike. Every other setting keeps its :data:`SCHEMA` default ("auto" posture,
+        direction and physics step). ``robot`` is an example-robot-data name or a URDF path.
         """
         key = "urdf" if robot.lower().endswith(".urdf") or os.sep in robot else "name"
-        raw: dict[str, Any] = {"name": Path(robot).stem, "robot": {key: robot}, "task": {"force": force}}
+        raw: dict[str, Any] = {
+            "name": Path(robot).stem,
+            "robot": {key: robot},
+            "task": {"force": force},
+            "surface": {"friction": 0.3},
+            "controller": dict(FOR_ROBOT_CONTROLLER),
+        }
         if frame is not None:
             raw["robot"]["frame"] = frame
         if direction is not None:
-            raw["surface"] = {"direction": list(direction)}
+            raw["surface"]["direction"] = list(direction)
         return cls.from_dict(raw, base_dir=Path.cwd(), overrides=overrides)
 
     def with_overrides(self, overrides: list[str]) -> Scenario:

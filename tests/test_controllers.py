@@ -15,7 +15,9 @@ F = ForceTarget("force", [-5.0, 0.0, 0.0])
 
 def test_every_law_of_the_paper_is_registered():
     assert set(CONTROLLERS) == {"fic", "fic_ad", "defic", "defic_aux", "defic_ad", "none"}
-    assert controller_parameters("defic_ad") == {"K_I": True, "b_hat": True, "damping": False, "momentum": False}
+    assert controller_parameters("defic_ad") == {
+        "K_I": True, "b_hat": True, "damping": False, "null_damping": False, "momentum": False
+    }
 
 
 def test_unknown_controller_suggests_and_lists(rail):

@@ -34,6 +34,29 @@ def task_damping(value: Any) -> np.ndarray:
     return arr
 
 
+#: Time constant [s] of the mass-proportional damping ``b_hat = "auto"``: ``B = diag(M_hat(q0)) / 0.05 s``.
+AUTO_DAMPING_TIME = 0.05
+
+
+def mass_proportional_damping(robot: Robot, q: np.ndarray, time_constant: float = AUTO_DAMPING_TIME) -> np.ndarray:
+    """Joint damping (nv,) ``diag(M(q)) / time_constant``: each joint's own inertia over a time constant.
+
+    What ``b_hat = "auto"`` means in joint space: it scales with the robot (the same law serves a 30 g
+    finger and a 30 kg arm) and keeps ``B dt / M`` far below the explicit-Euler limit of 2.
+    """
+    return np.diag(robot.mass_matrix(q)) / time_constant
+
+
+def null_space_projector(M: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """Dynamically consistent null-space projector ``N = I - M^-1 J^T (J M^-1 J^T)^+ J`` (nv, nv).
+
+    Torques ``N^T tau0`` cause no acceleration of the contact frame: ``J M^-1 N^T = 0``.
+    """
+    Minv_JT = np.linalg.solve(M, J.T)  # (nv, 6)
+    Lam = np.linalg.pinv(J @ Minv_JT, rcond=1e-8, hermitian=True)
+    return np.eye(M.shape[0]) - Minv_JT @ Lam @ J
+
+
 class DEFICActiveDamping(DEFIC):
     """DEFIC whose target closed loop has a damper: (12) of the paper and its n-DOF form.
 
@@ -52,9 +75,16 @@ class DEFICActiveDamping(DEFIC):
     exactly (12)'s ``K_I b_hat (x - x0)``. ``damping="task"``: ``B = J^T B_x J`` with ``B_x`` (6, 6) at the
     contact frame (a scalar damps translation only), ``int(B qd)`` integrated online. On the rail both coincide.
 
+    ``null_damping`` adds ``B_N = N^T D N`` to ``B``, with the dynamically consistent null-space projector
+    ``N = I - M^-1 J^T Lambda J``, ``Lambda = (J M^-1 J^T)^+``: it damps the self-motion of a redundant arm
+    and, since ``J M^-1 N^T = 0``, exerts no force at the contact frame. It must sit inside the target
+    dynamics: a torque added outside the law would be rejected by DEFIC as a disturbance.
+
     Args:
-        b_hat: Nominal damping [N s/m or N m s/rad].
+        b_hat: Nominal damping [N s/m or N m s/rad]; in joint space ``"auto"`` for
+            :func:`mass_proportional_damping` at the reset configuration.
         damping: ``"joint"`` (default) or ``"task"``.
+        null_damping: ``D``, scalar or (nv,) [N m s/rad]; 0 (default) for none.
     """
 
     name = "defic_ad"
@@ -68,37 +98,59 @@ class DEFICActiveDamping(DEFIC):
         K_I: float,
         b_hat: Any,
         damping: DampingSpace = "joint",
+        null_damping: Any = 0.0,
         momentum: MomentumForm = "paper",
     ) -> None:
         super().__init__(robot, target, dt=dt, K_I=K_I, momentum=momentum)
         self.damping = choice("damping", damping, DAMPING_SPACES)
         self._b_hat_given = b_hat
+        self._null_given = null_damping
+        D = gain_matrix("null_damping", null_damping, robot.nv)
+        self._D_null = None if np.ndim(D) == 0 and D == 0 else (D * np.eye(robot.nv) if np.ndim(D) == 0 else D)
         if self.damping == "joint":
-            B = gain_matrix("b_hat", b_hat, robot.nv)
+            if isinstance(b_hat, str) and b_hat == "auto":
+                b_hat_value = mass_proportional_damping(robot, robot.q_ref)
+            else:
+                b_hat_value = b_hat
+            B = gain_matrix("b_hat", b_hat_value, robot.nv)
             self._B = B * np.eye(robot.nv) if np.ndim(B) == 0 else B
+        elif isinstance(b_hat, str):
+            raise ConfigError(f"b_hat={b_hat!r} is only defined in joint space; give numbers for damping='task'")
         else:
             self._B_x = task_damping(b_hat)
-        self._z_B = np.zeros(robot.nv)
+        self._z_B = np.zeros(robot.nv)  # int(B qd), the state shown as z_damping
+        self._z_online = np.zeros(robot.nv)  # joint mode: the null-space part, integrated online
 
     def _reset_own(self, q: np.ndarray, v: np.ndarray) -> None:
         super()._reset_own(q, v)
         self._z_B[:] = 0.0
+        self._z_online[:] = 0.0
+        if isinstance(self._b_hat_given, str):  # "auto": the inertia where the run starts
+            self._B = np.diag(mass_proportional_damping(self.robot, np.asarray(q)))
 
     def _own_states(self) -> dict[str, np.ndarray]:
         return {**super()._own_states(), "z_damping": self._z_B}
 
     def _reference(self, q: np.ndarray, v: np.ndarray, J: np.ndarray, tau_des: np.ndarray) -> np.ndarray:
+        s = self._momentum(q, v)  # leaves M_hat(q) in self.robot.data.M
+        # B qd, and the part of int(B qd) that has no closed form and is integrated online
         if self.damping == "joint":
             Bv = self._B @ v
-            self._z_B[:] = self._B @ pin.difference(self.robot.model, self._q0, q)
-            z_B = self._z_B
+            online = None
         else:
-            Bv = J.T @ (self._B_x @ (J @ v))
-            z_B = self._z_B.copy()
-            self._z_B += self.dt * Bv
-        s = self._momentum(q, v)
+            Bv = online = J.T @ (self._B_x @ (J @ v))
+        if self._D_null is not None:
+            N = null_space_projector(self.robot.data.M, J)
+            Bv_null = N.T @ (self._D_null @ (N @ v))
+            Bv = Bv + Bv_null
+            online = Bv_null if online is None else online + Bv_null
+        self._z_B[:] = self._z_online
+        if self.damping == "joint":
+            self._z_B += self._B @ pin.difference(self.robot.model, self._q0, q)  # (12)'s b_hat (x - x0)
+        if online is not None:
+            self._z_online += self.dt * online
         s += self._z_force
-        s += z_B
+        s += self._z_B
         s *= self.gain
         s += tau_des
         s += Bv
@@ -106,5 +158,5 @@ class DEFICActiveDamping(DEFIC):
 
     @property
     def gains(self) -> dict[str, Any]:
-        """DEFIC's gains with ``b_hat`` and ``damping``."""
-        return {**super().gains, "b_hat": self._b_hat_given, "damping": self.damping}
+        """DEFIC's gains with ``b_hat``, ``damping`` and ``null_damping``."""
+        return {**super().gains, "b_hat": self._b_hat_given, "damping": self.damping, "null_damping": self._null_given}
