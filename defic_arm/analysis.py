@@ -140,6 +140,52 @@ def closed_loop_residual(robot: Robot, traj: Trajectory) -> np.ndarray:
     return out
 
 
+def free_acceleration(traj: Trajectory, t0: float, t1: float, joint: int = 0) -> np.ndarray:
+    """Accelerations ``(v[k+1] - v[k]) / dt`` of one joint over the samples with ``t0 <= t < t1`` [m/s^2 or rad/s^2]."""
+    k = np.nonzero((traj.t >= t0) & (traj.t < t1))[0]
+    k = k[k + 1 < len(traj)]
+    return (traj.v[k + 1, joint] - traj.v[k, joint]) / traj.dt
+
+
+def workless_torques(robot: Robot, traj: Trajectory) -> np.ndarray:
+    """:func:`workless_torque` at every sample of a run but the last (N-1, nv), aligned with
+    :func:`closed_loop_residual`."""
+    return np.array([workless_torque(robot, traj.q[k], traj.v[k]) for k in range(len(traj) - 1)])
+
+
+def null_space_drift(robot: Robot, traj: Trajectory, after: float = 0.0) -> float:
+    """Self-motion of a redundant arm from ``after`` [s] to the end: ``int |N(q) qd| dt`` [rad].
+
+    ``N`` is the dynamically consistent null-space projector of the contact frame's Jacobian
+    (:func:`defic_arm.controllers.defic_ad.null_space_projector`): the joint motion that moves no part of the
+    contact frame. Zero for an arm that is not redundant.
+    """
+    from defic_arm.controllers.defic_ad import null_space_projector
+
+    total = 0.0
+    for k in np.nonzero(traj.t >= after)[0][:-1]:
+        N = null_space_projector(robot.mass_matrix(traj.q[k]), robot.frame_jacobian(traj.q[k]))
+        total += float(np.linalg.norm(N @ traj.v[k])) * traj.dt
+    return total
+
+
+def summary_table(summaries: dict[str, Summary], keys: tuple[str, ...] | None = None) -> str:
+    """Several summaries side by side, one row per metric, one column per run (a plain-text table)."""
+    names = list(summaries)
+    rows = keys or tuple(k for k in Summary.__dataclass_fields__ if k not in ("controller", "robot"))
+    width = max(len(k) for k in rows)
+    cols = [max(12, len(n)) for n in names]
+    lines = [" " * width + "  " + "  ".join(f"{n:>{c}}" for n, c in zip(names, cols))]
+    for key in rows:
+        cells = []
+        for n, c in zip(names, cols):
+            value = getattr(summaries[n], key)
+            text = "-" if value is None else f"{value:.4g}" if isinstance(value, float) else str(value)
+            cells.append(f"{text:>{c}}")
+        lines.append(f"{key:<{width}}  " + "  ".join(cells))
+    return "\n".join(lines)
+
+
 def workless_torque(robot: Robot, q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``1/2 (C^T - C) qd`` (nv,) [N m]: how far the paper's ``1/2 Mdot qd`` is from the exact ``C^T qd``.
 

@@ -38,6 +38,7 @@ class ClosedForm:
     defic_impact_speed: float  # [m/s], a * t
     ad_terminal_velocity: float  # [m/s], |f_des| / b_hat
     ad_time_constant: float  # [s], m_hat / b_hat
+    ad_impact_time: float  # [s], gap / v_T + tau: x(t) = v_T (t - tau (1 - exp(-t / tau))) = gap, exp(-t/tau) ~ 0
     fic_force_slope: float  # [N/s], K_I |f_des|: f = |f_des| + K_I |f_des| t in free motion
     fic_impact_time: float  # [s], root of x(t) = gap with x = t^2/2 |f_des|/m + K_I |f_des| t^3 / (6 m)
     fic_impact_speed: float  # [m/s]
@@ -63,6 +64,7 @@ def closed_form(p: TableI = TableI()) -> ClosedForm:
         defic_impact_speed=a * t_hit,
         ad_terminal_velocity=abs(p.f_des) / p.b_hat,
         ad_time_constant=p.m_hat / p.b_hat,
+        ad_impact_time=p.gap * p.b_hat / abs(p.f_des) + p.m_hat / p.b_hat,
         fic_force_slope=slope,
         fic_impact_time=t_fic,
         fic_impact_speed=v_fic,

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from defic_arm.analysis import Summary, summarize
 from defic_arm.errors import SimulationDivergedError, TrajectoryFormatError
-from defic_arm.experiment import build
+from defic_arm.experiment import Experiment, build
 from defic_arm.robot import Robot
 from defic_arm.scenario import Scenario, shipped_scenario
 from defic_arm.trajectory import Trajectory
@@ -20,12 +20,14 @@ class RunResult:
     """What a scenario run wrote.
 
     Attributes:
+        experiment: What ran (plant, controller, simulator), e.g. for :func:`defic_arm.viz.show`.
         trajectory: The log (partial if the run diverged).
         summary: Its metrics.
         files: The files written.
         diverged: The divergence message, or ``None``.
     """
 
+    experiment: Experiment
     trajectory: Trajectory
     summary: Summary
     files: tuple[Path, ...]
@@ -86,7 +88,7 @@ def run_scenario(
         from defic_arm.viz import export_html
 
         files.append(export_html(experiment.plant, traj, out / "run.html"))
-    return RunResult(traj, summary, tuple(files), diverged)
+    return RunResult(experiment, traj, summary, tuple(files), diverged)
 
 
 def robot_of(trajectory: Trajectory) -> Robot:

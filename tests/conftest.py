@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from defic_arm.analysis import free_acceleration  # noqa: F401 - re-exported for the tests
 from defic_arm.experiment import Experiment, build
 from defic_arm.robot import Robot
 from defic_arm.scenario import Scenario, shipped_scenario
@@ -22,12 +23,6 @@ def run_rail(controller: str | None = None, overrides: list[str] | None = None) 
 
 def panda_experiment(overrides: list[str] | None = None, controller: str | None = None) -> Experiment:
     return build(Scenario.from_file(shipped_scenario("panda_wall"), overrides), controller=controller)
-
-
-def free_acceleration(traj: Trajectory, t0: float, t1: float) -> np.ndarray:
-    """Mean acceleration (v[k+1] - v[k]) / dt of the first joint over samples with t0 <= t < t1."""
-    k = np.nonzero((traj.t >= t0) & (traj.t < t1))[0]
-    return (traj.v[k + 1, 0] - traj.v[k, 0]) / traj.dt
 
 
 @pytest.fixture(scope="session")

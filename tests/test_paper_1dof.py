@@ -55,7 +55,8 @@ def test_defic_ad_terminal_velocity_and_time_constant(defic_ad):
 def test_defic_ad_reaches_the_wall_near_16s(defic_ad):
     # x(t) = v_T (t - tau (1 - exp(-t/tau))) = gap  ->  t ~ gap / v_T + tau
     v_T, tau = CF.ad_terminal_velocity, CF.ad_time_constant
-    t_hit = P.gap / v_T + tau  # exp(-8) is negligible
+    t_hit = CF.ad_impact_time
+    assert t_hit == pytest.approx(P.gap / v_T + tau)  # exp(-8) is negligible
     s = summarize(defic_ad)
     assert s.impact_time == pytest.approx(t_hit, abs=2e-3)
     assert s.impact_speed == pytest.approx(v_T, rel=2e-3)

@@ -91,7 +91,7 @@ def test_the_reproduction_table_matches_the_simulation(rail_runs):
         "DEFIC impact time [s]": (cf.defic_impact_time, d.impact_time),
         "DEFIC impact speed [m/s]": (cf.defic_impact_speed, d.impact_speed),
         "DEFIC + active damping impact speed (terminal velocity) [m/s]": (cf.ad_terminal_velocity, ad.impact_speed),
-        "DEFIC + active damping impact time [s]": (0.28 / cf.ad_terminal_velocity + cf.ad_time_constant, ad.impact_time),
+        "DEFIC + active damping impact time [s]": (cf.ad_impact_time, ad.impact_time),
         "FIC impact time [s]": (cf.fic_impact_time, fic.impact_time),
         "FIC impact speed [m/s]": (cf.fic_impact_speed, fic.impact_speed),
         "final contact force, DEFIC and DEFIC + AD [N]": (-5.0, -d.final_force),

@@ -20,9 +20,7 @@ _LABELS = {
 
 
 def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
+    # no matplotlib.use(): a notebook keeps its inline backend; without a display matplotlib picks Agg itself
     import matplotlib.pyplot as plt
 
     return plt
