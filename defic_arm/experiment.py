@@ -106,6 +106,7 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
         sensor=sensor,
         disturbance=disturbance,
         torque_limit=torque_limit,
+        anti_windup=bool(sim_cfg["anti_windup"]),
         max_speed=sim_cfg["max_speed"],
     )
     simulator.prepare(q0)  # the physics step against the contact stiffness, before any run

@@ -75,6 +75,7 @@ SCHEMA: dict[str, dict[str, Any]] = {
         "control_dt": 1e-3,
         "physics_dt": "auto",
         "torque_limit": "none",
+        "anti_windup": True,
         "max_speed": 1e3,
     },
     "sensor": {"noise_std": 0.0, "bias": [0.0] * 6, "cutoff_hz": None, "delay": 0.0, "rate_hz": None, "seed": 0},

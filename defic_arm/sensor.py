@@ -82,8 +82,13 @@ class ForceSensor:
         self._filtered: np.ndarray | None = None
         self._tick = 0
 
-    def measure(self, wrench_contact_world: np.ndarray) -> np.ndarray:
-        """The reading (6,) for this control tick, from the true contact wrench (6,)."""
+    def measure(self, wrench_contact_world: np.ndarray, rotation_sensor_to_world: np.ndarray | None = None) -> np.ndarray:
+        """The reading (6,) for this control tick, from the true contact wrench (6,).
+
+        Args:
+            wrench_contact_world: The contact wrench (6,), world-aligned, about the sensor.
+            rotation_sensor_to_world: The sensor frame's orientation (3, 3), for effects fixed to the sensor.
+        """
         if self.ideal:
             return wrench_contact_world
         self._line.append(np.array(wrench_contact_world, dtype=float))

@@ -74,7 +74,9 @@ class Simulator:
         sensor: Imperfections of the force/torque sensor; ideal by default.
         disturbance: Unmeasured plant inputs.
         torque_limit: ``None`` (no saturation), ``"urdf"`` (the URDF effort limits; 0, inf and 1.8e308 mean
-            none) or an (nv,) array [N m]: commanded torques are clipped to ``[-limit, limit]``.
+            none) or an (nv,) array [N m]: the controller's output is clipped to ``[-limit, limit]``
+            (:meth:`Controller.set_torque_limit`, with or without ``anti_windup``).
+        anti_windup: Back-calculation of the force integral at the limit (default on).
         max_speed: A joint speed [rad/s or m/s] above which the run counts as diverged.
 
     Raises:
@@ -91,6 +93,7 @@ class Simulator:
         sensor: SensorSpec | None = None,
         disturbance: Disturbance | None = None,
         torque_limit: str | np.ndarray | None = None,
+        anti_windup: bool = True,
         max_speed: float = 1e3,
     ) -> None:
         if controller.robot is plant:
@@ -113,6 +116,9 @@ class Simulator:
         self._dist_wrench = _constant_or_function("disturbance wrench", disturbance.wrench, (3, 6), 6)
         self._dist_torque = _constant_or_function("disturbance torque", disturbance.torque, (plant.nv,), plant.nv)
         self.torque_limit = self._limits(torque_limit)
+        if self.torque_limit is not None and np.all(np.isinf(self.torque_limit)):
+            self.torque_limit = None  # a URDF without limits
+        controller.set_torque_limit(self.torque_limit, anti_windup=anti_windup)
         self.max_speed = positive("max_speed", max_speed)
         self.contact_damping = 0.0
         self.apparent_mass = float("nan")
@@ -179,9 +185,8 @@ class Simulator:
         vector_space = model.nq == model.nv
         h, sub, dt = self.physics_dt, self.substeps, self.control_dt
         contact, damping = self.contact, self.contact_damping
-        lim = self.torque_limit
         dist_w, dist_tau = self._dist_wrench, self._dist_torque
-        measure = self.sensor.measure
+        measure, ideal = self.sensor.measure, self.sensor.ideal
         max_speed2 = min(self.max_speed, 1e150) ** 2
         bar = _progress(n_steps, progress)
         zero6 = np.zeros(6)
@@ -190,11 +195,9 @@ class Simulator:
             # kinematics and contact at the sample; the log row holds the state before this tick's torque
             J, p, pdot, w = _contact_state(model, data, fid, q, v, contact, damping)
             wrench = zero6 if w is None else w
-            meas = measure(wrench)
+            meas = wrench if ideal else measure(wrench, data.oMf[fid].rotation)
             np.concatenate((q, v, wrench, meas, p, pdot, *logged[6:]), out=rows[k])
-            tau = ctrl.torque(q, v, meas)
-            if lim is not None:
-                np.clip(tau, -lim, lim, out=tau)
+            tau = ctrl.torque(q, v, meas)  # saturated by the controller itself, at torque_limit
             taus[k] = tau
             if k == n_steps - 1:
                 break
@@ -247,7 +250,7 @@ def _contact_state(
     J = pin.getFrameJacobian(model, data, fid, WORLD_ALIGNED)
     if J.ndim == 1:
         J = J.reshape(6, 1)  # eigenpy returns (6,) when nv == 1
-    p = pin.updateFramePlacement(model, data, fid).translation
+    p = pin.updateFramePlacement(model, data, fid).translation  # data.oMf[fid] holds the frame's pose
     pdot = J[:3] @ v
     w = None if contact is None else contact.wrench(p, pdot, damping)
     return J, p, pdot, w

@@ -77,6 +77,8 @@ class Controller(ABC):
         self._tau_des_const = target.kind == "torque"
         self._f_des6 = target.wrench  # (6,): tau_des = J^T f_des6 for a force or wrench target
         self._one_dof = robot.nv == 1
+        self._limit: np.ndarray | None = None
+        self.anti_windup = False
 
     # ------------------------------------------------------------------ the contract
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -105,7 +107,39 @@ class Controller(ABC):
         tau_ref = self._reference(q, v, J, tau_des)
         eps *= self.dt
         self._z_force += eps
-        return g - tau_ref
+        tau = g - tau_ref
+        if self._limit is not None:
+            applied = np.clip(tau, -self._limit, self._limit)
+            if self.anti_windup:
+                # back-calculation: the integral takes back what the actuator could not apply, so that the law's
+                # state is the one that would have commanded the applied torque
+                self._z_force += (tau - applied) / self._integral_gain
+            tau = applied
+        return tau
+
+    def set_torque_limit(self, limit: np.ndarray | None, *, anti_windup: bool = True) -> None:
+        """Saturate the output at ``[-limit, limit]`` (nv,) [N m] (``None``: no limit), with or without anti-windup.
+
+        Anti-windup is back-calculation with the tracking time of one control period: after clipping, the force
+        integral moves by ``(tau - tau_applied) / K``, where ``K`` multiplies it in the law. The law's state then
+        matches the torque actually applied; for DEFIC this keeps its disturbance-observer identity
+        ``S' + K S = 0`` true of the real input, so that the state does not wind up while the limit binds.
+        """
+        if limit is None:
+            self._limit = None
+            return
+        lim = np.array(limit, dtype=float).reshape(-1)
+        if lim.size != self.robot.nv or np.any(~(lim > 0)):
+            from defic_arm.errors import ConfigError
+
+            raise ConfigError(f"torque limit must hold {self.robot.nv} values > 0, got {lim.tolist()!r}")
+        self._limit = lim
+        self.anti_windup = bool(anti_windup) and self._integral_gain > 0
+
+    @property
+    def _integral_gain(self) -> float:
+        """The gain that multiplies the force integral in ``tau_ref``."""
+        return self.K_I
 
     @property
     def states(self) -> dict[str, np.ndarray]:

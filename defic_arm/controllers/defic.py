@@ -60,6 +60,10 @@ class DEFIC(Controller):
         # On a model whose inertia cannot change (prismatic joints only), C = 0: skip computing it.
         self._constant_inertia = all(j.shortname().startswith("JointModelP") for j in robot.model.joints[1:])
 
+    @property
+    def _integral_gain(self) -> float:
+        return self.gain
+
     def _reset_own(self, q: np.ndarray, v: np.ndarray) -> None:
         self._z_h[:] = 0.0
 
