@@ -75,7 +75,9 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
 
     contact = _contact(scenario, plant, q0, None if posture is None else posture.direction)
     target = _target(scenario, plant, contact)
-    nominal = plant.scaled(float(scenario.section("nominal")["mass_scale"]))
+    nominal = plant.scaled(float(scenario.section("nominal")["mass_scale"]))  # before the payload: unmodelled
+    if float(robot_cfg["payload_mass"]) > 0.0:
+        plant = plant.with_payload(float(robot_cfg["payload_mass"]), as_array("robot.payload_com", robot_cfg["payload_com"]))
     name, gains = controller_gains(scenario)
     name = controller or name
     # [controller] may hold the gains of several laws (so that --controller can switch): pass each its own.
@@ -92,9 +94,19 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
         delay=sensor_cfg["delay"],
         rate_hz=sensor_cfg["rate_hz"],
         seed=int(sensor_cfg["seed"]),
+        tool_mass=sensor_cfg["tool_mass"],
+        tool_com=tuple(as_array("sensor.tool_com", sensor_cfg["tool_com"]).tolist()),
+        gravity=tuple(as_array("sensor.gravity", sensor_cfg["gravity"]).tolist()),
+        compensate_tool=bool(sensor_cfg["compensate_tool"]),
+        tool_mass_estimate=sensor_cfg["tool_mass_estimate"],
+        tool_com_estimate=None
+        if sensor_cfg["tool_com_estimate"] is None
+        else tuple(as_array("sensor.tool_com_estimate", sensor_cfg["tool_com_estimate"]).tolist()),
     )
     dist_cfg = scenario.section("disturbance")
-    disturbance = Disturbance(wrench=dist_cfg["wrench"], torque=dist_cfg["torque"])
+    disturbance = Disturbance(
+        wrench=dist_cfg["wrench"], torque=dist_cfg["torque"], viscous=dist_cfg["viscous"], coulomb=dist_cfg["coulomb"]
+    )
     physics_dt = sim_cfg["physics_dt"]
     if physics_dt == "auto":
         physics_dt = _auto_physics_dt(plant, q0, contact, control_dt)

@@ -298,6 +298,26 @@ class Robot:
         other.data = other.model.createData()
         return other
 
+    def with_payload(self, mass: float, com: np.ndarray | None = None) -> Robot:
+        """Return a copy carrying a point mass ``mass`` [kg] at ``com`` (3,) [m] in the contact frame.
+
+        The mass is added to the body of the contact frame's parent joint; its rotational inertia about its own
+        centre is zero (a point payload).
+        """
+        from defic_arm.errors import ConfigError
+        from defic_arm.validation import finite_vector
+
+        if not (np.isfinite(mass) and mass >= 0):
+            raise ConfigError(f"payload mass must be finite and >= 0, got {mass!r}")
+        com = np.zeros(3) if com is None else finite_vector("payload com", com, 3)
+        other = self.copy()
+        frame = other.model.frames[other.frame_id]
+        point = pin.Inertia(float(mass), com, np.zeros((3, 3)))
+        joint = frame.parentJoint
+        other.model.inertias[joint] = other.model.inertias[joint] + frame.placement.act(point)
+        other.data = other.model.createData()
+        return other
+
     # ------------------------------------------------------------------ geometry (for the viewer)
     @cached_property
     def visual_model(self) -> pin.GeometryModel:

@@ -3,14 +3,18 @@
 A scenario has these sections (every key but ``robot.name``/``robot.urdf`` has a default, listed in
 :data:`SCHEMA`; paths are relative to the TOML file)::
 
-    [robot]        name = "panda" | urdf = "rail_1dof.urdf", frame, locked_joints, q0
+    [robot]        name = "panda" | urdf = "rail_1dof.urdf", frame, locked_joints, q0, payload_mass, payload_com
+                   (a point payload in the contact frame, carried by the plant and unknown to the controller)
     [surface]      enabled, point + normal | gap + direction, stiffness, restitution, friction, radius
     [task]         force (magnitude [N] pressing on the surface) | f_des (3, 6 or nv values)
-    [controller]   name, K_I, and the law's own gains (K_V, momentum, gamma, b_hat, damping)
+    [controller]   name, K_I, and the law's own gains (K_V, momentum, gamma, b_hat, damping, null_damping,
+                   inertia = "full" | "diagonal", coriolis)
     [nominal]      mass_scale: the controller's model is the plant's with scaled masses and inertias
     [simulation]   duration, control_dt, physics_dt, torque_limit ("none", "urdf" or nv values), max_speed
-    [sensor]       noise_std, bias, cutoff_hz, delay, rate_hz, seed
-    [disturbance]  wrench (3 or 6 values at the contact frame), torque (nv values): plant only, unmeasured
+    [sensor]       noise_std, bias, cutoff_hz, delay, rate_hz, seed; the tool beyond it: tool_mass, tool_com,
+                   gravity, compensate_tool, tool_mass_estimate, tool_com_estimate (defic_arm.sensor)
+    [disturbance]  wrench (3 or 6 values at the contact frame), torque (nv values), joint friction viscous and
+                   coulomb (scalar or nv values): plant only, unmeasured
 
 The surface can be placed relative to the tool: ``gap`` [m] along the unit ``direction`` from the contact
 frame at ``q0``, facing the tool (outward normal ``-direction``). ``task.force`` then gives
@@ -46,7 +50,15 @@ _REQUIRED = object()
 SCHEMA: dict[str, dict[str, Any]] = {
     "name": {"": None},
     "description": {"": None},
-    "robot": {"name": None, "urdf": None, "frame": None, "locked_joints": "auto", "q0": "auto"},
+    "robot": {
+        "name": None,
+        "urdf": None,
+        "frame": None,
+        "locked_joints": "auto",
+        "q0": "auto",
+        "payload_mass": 0.0,
+        "payload_com": [0.0, 0.0, 0.0],
+    },
     "surface": {
         "enabled": True,
         "point": None,
@@ -68,6 +80,8 @@ SCHEMA: dict[str, dict[str, Any]] = {
         "b_hat": None,
         "damping": None,
         "null_damping": None,
+        "inertia": None,
+        "coriolis": None,
     },
     "nominal": {"mass_scale": 1.0},
     "simulation": {
@@ -78,8 +92,21 @@ SCHEMA: dict[str, dict[str, Any]] = {
         "anti_windup": True,
         "max_speed": 1e3,
     },
-    "sensor": {"noise_std": 0.0, "bias": [0.0] * 6, "cutoff_hz": None, "delay": 0.0, "rate_hz": None, "seed": 0},
-    "disturbance": {"wrench": None, "torque": None},
+    "sensor": {
+        "noise_std": 0.0,
+        "bias": [0.0] * 6,
+        "cutoff_hz": None,
+        "delay": 0.0,
+        "rate_hz": None,
+        "seed": 0,
+        "tool_mass": 0.0,
+        "tool_com": [0.0, 0.0, 0.0],
+        "gravity": [0.0, 0.0, -9.81],
+        "compensate_tool": True,
+        "tool_mass_estimate": None,
+        "tool_com_estimate": None,
+    },
+    "disturbance": {"wrench": None, "torque": None, "viscous": 0.0, "coulomb": 0.0},
 }
 _TOP_LEVEL_VALUES = ("name", "description")
 

@@ -35,15 +35,25 @@ TimeFunction = Callable[[float], np.ndarray]
 
 @dataclass(frozen=True)
 class Disturbance:
-    """Unmeasured inputs to the plant, each constant or a function of time ``t`` [s].
+    """Unmeasured inputs to the plant: constant or functions of time ``t`` [s], and joint friction.
+
+    Joint friction acts against each joint's velocity, ``tau_f = -b qd - c qd / sqrt(qd^2 + v_eps^2)``
+    (viscous ``b`` and regularised Coulomb ``c``, scalars or (nv,)). Its regularisation is a viscous slope
+    ``c / v_eps`` near rest, which the physics step must resolve (checked up front).
 
     Attributes:
         wrench: Wrench (3,) or (6,) at the contact frame, world-aligned [N, N m], like ``f_ext``.
         torque: Joint torque (nv,) [N m].
+        viscous: Viscous joint friction [N m s/rad].
+        coulomb: Coulomb joint friction [N m].
+        slip_velocity: ``v_eps`` [rad/s] of the Coulomb term.
     """
 
     wrench: np.ndarray | TimeFunction | None = None
     torque: np.ndarray | TimeFunction | None = None
+    viscous: float | np.ndarray = 0.0
+    coulomb: float | np.ndarray = 0.0
+    slip_velocity: float = 0.05
 
 
 def _constant_or_function(name: str, value: Any, sizes: tuple[int, ...], out_size: int) -> TimeFunction | None:
@@ -115,6 +125,8 @@ class Simulator:
         disturbance = disturbance or Disturbance()
         self._dist_wrench = _constant_or_function("disturbance wrench", disturbance.wrench, (3, 6), 6)
         self._dist_torque = _constant_or_function("disturbance torque", disturbance.torque, (plant.nv,), plant.nv)
+        self._viscous, self._coulomb = self._friction(disturbance)
+        self._slip = positive("friction slip_velocity", disturbance.slip_velocity)
         self.torque_limit = self._limits(torque_limit)
         if self.torque_limit is not None and np.all(np.isinf(self.torque_limit)):
             self.torque_limit = None  # a URDF without limits
@@ -122,6 +134,16 @@ class Simulator:
         self.max_speed = positive("max_speed", max_speed)
         self.contact_damping = 0.0
         self.apparent_mass = float("nan")
+
+    def _friction(self, disturbance: Disturbance) -> tuple[np.ndarray | None, np.ndarray | None]:
+        out = []
+        for name in ("viscous", "coulomb"):
+            value = np.broadcast_to(np.asarray(getattr(disturbance, name), dtype=float), (self.plant.nv,))
+            value = finite_vector(f"joint friction {name}", value, self.plant.nv)
+            if np.any(value < 0):
+                raise ConfigError(f"joint friction {name} must be >= 0, got {value.tolist()!r}")
+            out.append(value if np.any(value > 0) else None)
+        return out[0], out[1]
 
     def _limits(self, torque_limit: str | np.ndarray | None) -> np.ndarray | None:
         if torque_limit is None:
@@ -141,6 +163,18 @@ class Simulator:
         Raises:
             ConfigError: The step is too large for the contact stiffness (the bound is stated).
         """
+        if self._viscous is not None or self._coulomb is not None:
+            slope = np.zeros(self.plant.nv)
+            slope += 0.0 if self._viscous is None else self._viscous
+            slope += 0.0 if self._coulomb is None else self._coulomb / self._slip
+            inertia = np.diag(self.plant.mass_matrix(q0))
+            h_max = float(np.min(inertia / np.maximum(slope, 1e-300)))
+            if self.physics_dt > h_max:
+                raise ConfigError(
+                    f"physics_dt={self.physics_dt:g} s is too large for the joint friction: its slope near rest "
+                    f"(viscous + coulomb / slip_velocity, up to {slope.max():.3g} N m s/rad) on joint inertias down to "
+                    f"{inertia.min():.3g} kg m^2 needs physics_dt <= min(M_jj / slope_j) = {h_max:.3g} s"
+                )
         if self.contact is None:
             return
         n = self.contact.plane.normal
@@ -186,6 +220,7 @@ class Simulator:
         h, sub, dt = self.physics_dt, self.substeps, self.control_dt
         contact, damping = self.contact, self.contact_damping
         dist_w, dist_tau = self._dist_wrench, self._dist_torque
+        viscous, coulomb, slip2 = self._viscous, self._coulomb, self._slip**2
         measure, ideal = self.sensor.measure, self.sensor.ideal
         max_speed2 = min(self.max_speed, 1e150) ** 2
         bar = _progress(n_steps, progress)
@@ -209,6 +244,10 @@ class Simulator:
                     tau_total = tau_total + J.T @ dist_w(t + s * h)
                 if dist_tau is not None:
                     tau_total = tau_total + dist_tau(t + s * h)
+                if viscous is not None:
+                    tau_total = tau_total - viscous * v
+                if coulomb is not None:
+                    tau_total = tau_total - coulomb * v / np.sqrt(v * v + slip2)
                 a = pin.aba(model, data, q, v, tau_total)
                 a *= h  # a is Data's buffer, rewritten by the next call
                 v += a

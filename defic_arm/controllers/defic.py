@@ -14,6 +14,8 @@ from defic_arm.validation import choice, positive
 
 MomentumForm = Literal["paper", "exact"]
 MOMENTUM_FORMS: tuple[str, ...] = ("paper", "exact")
+InertiaModel = Literal["full", "diagonal"]
+INERTIA_MODELS: tuple[str, ...] = ("full", "diagonal")
 
 
 class DEFIC(Controller):
@@ -33,8 +35,16 @@ class DEFIC(Controller):
 
     The gain is ``K = K_I`` (:class:`DEFICAuxiliary` adds ``1/gamma^2``).
 
+    The nominal model can be simplified as the paper suggests after (17): ``inertia="diagonal"`` uses
+    ``diag(M_hat)`` (decoupled joints), whose momentum integrand is ``diag(C) qd`` in both forms (for a diagonal
+    inertia ``1/2 Mdot = diag(C)``; the cross terms of the exact gradient are dropped with the coupling);
+    ``coriolis=False`` drops the integral of ``h`` altogether. The DOB view says the loop still behaves like
+    the nominal model at frequencies below ``K_I``.
+
     Args:
         momentum: ``"paper"`` (default) or ``"exact"``.
+        inertia: ``"full"`` (default) or ``"diagonal"``.
+        coriolis: Whether the momentum term integrates ``h`` (default ``True``).
     """
 
     name = "defic"
@@ -47,9 +57,18 @@ class DEFIC(Controller):
         dt: float,
         K_I: float,
         momentum: MomentumForm = "paper",
+        inertia: InertiaModel = "full",
+        coriolis: bool = True,
     ) -> None:
         super().__init__(robot, target, dt=dt, K_I=K_I)
         self.momentum = choice("momentum", momentum, MOMENTUM_FORMS)
+        self.inertia = choice("inertia", inertia, INERTIA_MODELS)
+        if not isinstance(coriolis, bool):
+            from defic_arm.errors import ConfigError
+
+            raise ConfigError(f"coriolis must be true or false, got {coriolis!r}")
+        self.coriolis = coriolis
+        self._diagonal = self.inertia == "diagonal"
         self.gamma: float | None = None
         #: The gain that multiplies both integrals: ``K_I``, or ``K_I + 1/gamma^2`` with the auxiliary input.
         self.gain = self.K_I
@@ -59,6 +78,7 @@ class DEFIC(Controller):
         self._half_dt = 0.5 * self.dt
         # On a model whose inertia cannot change (prismatic joints only), C = 0: skip computing it.
         self._constant_inertia = all(j.shortname().startswith("JointModelP") for j in robot.model.joints[1:])
+        self._use_h = self.coriolis and not self._constant_inertia
 
     @property
     def _integral_gain(self) -> float:
@@ -74,11 +94,16 @@ class DEFIC(Controller):
         """``M_hat(q) v - int(h)`` (a fresh array); advances ``int(h)`` by ``dt``."""
         model, data = self.robot.model, self.robot.data
         M = pin.crba(model, data, q)
-        p = M @ v if self._crba_full else np.triu(M) @ v + np.triu(M, 1).T @ v
+        if self._diagonal:
+            p = np.diag(M) * v
+        else:
+            p = M @ v if self._crba_full else np.triu(M) @ v + np.triu(M, 1).T @ v
         p -= self._z_h
-        if not self._constant_inertia:
+        if self._use_h:
             C = pin.computeCoriolisMatrix(model, data, q, v)
-            if self._exact:
+            if self._diagonal:  # the diagonal model's own Mdot: diag(C + C^T) = 2 diag(C)
+                self._z_h += np.diag(C) * (self.dt * v)
+            elif self._exact:
                 self._z_h += (self.dt * v) @ C  # dt C^T v
             else:
                 self._z_h += (C + C.T) @ (self._half_dt * v)  # dt/2 Mdot v
@@ -95,6 +120,8 @@ class DEFIC(Controller):
     def gains(self) -> dict[str, Any]:
         """``K_I``, ``momentum`` (and ``gamma`` with the auxiliary input)."""
         out: dict[str, Any] = {"K_I": self.K_I, "momentum": self.momentum}
+        if self.inertia != "full" or not self.coriolis:
+            out.update(inertia=self.inertia, coriolis=self.coriolis)
         if self.gamma is not None:
             out["gamma"] = self.gamma
         return out
@@ -118,7 +145,9 @@ class DEFICAuxiliary(DEFIC):
         K_I: float,
         gamma: float,
         momentum: MomentumForm = "paper",
+        inertia: InertiaModel = "full",
+        coriolis: bool = True,
     ) -> None:
-        super().__init__(robot, target, dt=dt, K_I=K_I, momentum=momentum)
+        super().__init__(robot, target, dt=dt, K_I=K_I, momentum=momentum, inertia=inertia, coriolis=coriolis)
         self.gamma = positive("gamma", gamma)
         self.gain = self.K_I + 1.0 / self.gamma**2

@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 
 from defic_arm.controllers.base import gain_matrix
-from defic_arm.controllers.defic import DEFIC, MomentumForm
+from defic_arm.controllers.defic import DEFIC, InertiaModel, MomentumForm
 from defic_arm.errors import ConfigError
 from defic_arm.robot import Robot
 from defic_arm.target import ForceTarget
@@ -100,8 +100,10 @@ class DEFICActiveDamping(DEFIC):
         damping: DampingSpace = "joint",
         null_damping: Any = 0.0,
         momentum: MomentumForm = "paper",
+        inertia: InertiaModel = "full",
+        coriolis: bool = True,
     ) -> None:
-        super().__init__(robot, target, dt=dt, K_I=K_I, momentum=momentum)
+        super().__init__(robot, target, dt=dt, K_I=K_I, momentum=momentum, inertia=inertia, coriolis=coriolis)
         self.damping = choice("damping", damping, DAMPING_SPACES)
         self._b_hat_given = b_hat
         self._null_given = null_damping

@@ -1,0 +1,65 @@
+"""Model mismatch on an arm: the paper's DOB claim that DEFIC behaves like its nominal model, against ``K_I``.
+
+The plant and the controller's nominal model differ (:data:`MISMATCHES`): scaled link masses and inertias,
+an unmodelled payload at the tool, the diagonal nominal inertia the paper suggests, no Coriolis model. For
+each, :func:`ki_sweep` runs the Panda pressing on its wall (``robots/panda_wall.toml``, DEFIC with task-space
+active damping) over a range of ``K_I`` and reports the steady force error and the settling time. The
+integral action leaves no steady error whatever the mismatch; what ``K_I`` buys is how fast the observer
+makes up for it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from defic_arm.analysis import summarize
+from defic_arm.errors import SimulationDivergedError
+from defic_arm.experiment import build
+from defic_arm.scenario import Scenario, shipped_scenario
+
+#: Each mismatch as scenario overrides.
+MISMATCHES: dict[str, list[str]] = {
+    "none": [],
+    "masses x0.7": ["nominal.mass_scale=0.7"],
+    "masses x1.4": ["nominal.mass_scale=1.4"],
+    "payload 1 kg": ["robot.payload_mass=1.0", "robot.payload_com=[0.0, 0.0, 0.05]"],
+    "diagonal inertia": ['controller.inertia="diagonal"'],
+    "no Coriolis": ["controller.coriolis=false"],
+}
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """One run of a sweep.
+
+    Attributes:
+        mismatch: Key of :data:`MISMATCHES`.
+        K_I: The gain [1/s].
+        final_force_error: Mean normal force error over the last 10 % of the run [N].
+        settling_time: When the normal force entered the 2 % band for good [s] (``None``: never).
+        diverged: Whether the run diverged.
+    """
+
+    mismatch: str
+    K_I: float
+    final_force_error: float
+    settling_time: float | None
+    diverged: bool
+
+
+def ki_sweep(mismatch: str, gains: list[float], duration: float = 2.0) -> list[SweepPoint]:
+    """Run the Panda on its wall under one mismatch for each ``K_I``."""
+    points = []
+    for K_I in gains:
+        scenario = Scenario.from_file(
+            shipped_scenario("panda_wall"),
+            [*MISMATCHES[mismatch], f"controller.K_I={K_I}", f"simulation.duration={duration}"],
+        )
+        experiment = build(scenario, controller="defic_ad")
+        try:
+            traj, diverged = experiment.run(), False
+        except SimulationDivergedError as err:
+            traj, diverged = err.trajectory, True
+        s = summarize(traj)
+        points.append(SweepPoint(mismatch, float(K_I), s.final_force_error, s.settling_time, diverged))
+    return points
