@@ -186,6 +186,41 @@ def summary_table(summaries: dict[str, Summary], keys: tuple[str, ...] | None = 
     return "\n".join(lines)
 
 
+@dataclass(frozen=True)
+class ResidualPhases:
+    """RMS of the residual of (17) (norm over joints) [N m] in the phases of a pressing run, and the force error.
+
+    Attributes:
+        approach: Over the free motion before the first contact (the last 5 control steps left out).
+        contact: Over the contact phase, from 0.1 s after the first contact to the end.
+        force_error_contact: RMS of ``f_ext . n - f_des . n`` over that contact phase [N].
+    """
+
+    approach: float
+    contact: float
+    force_error_contact: float
+
+    def to_dict(self) -> dict[str, float]:
+        """Plain data."""
+        return asdict(self)
+
+
+def residual_phases(robot: Robot, traj: Trajectory) -> ResidualPhases:
+    """The residual of (17) and the force error, approach and contact apart (NaN for a phase with no sample)."""
+    r = np.linalg.norm(closed_loop_residual(robot, traj), axis=1)
+    t = traj.t[:-1]
+    touching = traj.f_normal > 0
+    t_hit = float(traj.t[np.argmax(touching)]) if touching.any() else float("inf")
+    approach = t < t_hit - 5 * traj.dt
+    contact = t >= t_hit + 0.1
+
+    def rms(x: np.ndarray) -> float:
+        return float(np.sqrt(np.mean(x**2))) if x.size else float("nan")
+
+    err = (traj.f_normal - traj.f_des_normal)[:-1]
+    return ResidualPhases(approach=rms(r[approach]), contact=rms(r[contact]), force_error_contact=rms(err[contact]))
+
+
 def workless_torque(robot: Robot, q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``1/2 (C^T - C) qd`` (nv,) [N m]: how far the paper's ``1/2 Mdot qd`` is from the exact ``C^T qd``.
 

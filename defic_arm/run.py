@@ -7,7 +7,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from defic_arm.analysis import Summary, summarize
+from defic_arm.analysis import Summary, residual_phases, summarize
 from defic_arm.errors import SimulationDivergedError, TrajectoryFormatError
 from defic_arm.experiment import Experiment, build
 from defic_arm.robot import Robot
@@ -76,6 +76,9 @@ def run_scenario(
     summary = summarize(traj)
     files = [traj.save(out / "trajectory.npz")]
     payload = summary.to_dict() | {"diverged": diverged}
+    if traj.has_surface and experiment.controller.target.kind != "torque" and len(traj) > 1:
+        # the paper's closed loop (17), on the plant's own dynamics: see analysis.closed_loop_residual
+        payload["residual_17_rms"] = residual_phases(experiment.plant, traj).to_dict()
     (out / "summary.json").write_text(json.dumps(payload, indent=2) + "\n")
     files.append(out / "summary.json")
     if csv:

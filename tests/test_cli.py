@@ -74,3 +74,11 @@ def test_the_demo_writes_figures_a_run_and_its_animation(tmp_path):
     # view writes the same animation from the saved trajectory alone
     assert main(["view", str(tmp_path / "panda_wall/trajectory.npz"), "--out", str(tmp_path / "again.html")]) == 0
     assert (tmp_path / "again.html").stat().st_size > 1_000_000
+
+
+def test_the_summary_reports_the_residual_of_17_by_phase(tmp_path):
+    assert main(["simulate", "panda_wall", "--set", 'controller.momentum="exact"', "--controller", "defic",
+                 "--out", str(tmp_path), "--quiet"]) == 0
+    residual = json.loads((tmp_path / "summary.json").read_text())["residual_17_rms"]
+    assert set(residual) == {"approach", "contact", "force_error_contact"}
+    assert residual["approach"] < 0.1

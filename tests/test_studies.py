@@ -115,3 +115,14 @@ def test_payload_adds_its_mass_at_the_tool(panda):
     assert heavy.apparent_mass(q, n) > panda.apparent_mass(q, n) + 1.0
     total = sum(heavy.model.inertias[i].mass for i in range(1, heavy.model.njoints))
     assert total == pytest.approx(sum(panda.model.inertias[i].mass for i in range(1, panda.model.njoints)) + 2.0)
+
+
+def test_the_exact_momentum_shrinks_the_approach_residual_of_17_on_every_shipped_arm():
+    from defic_arm.studies.momentum import compare
+
+    rows = {(r.scenario, r.momentum): r for r in compare()}
+    for name in {s for s, _ in rows}:
+        paper, exact = rows[(name, "paper")].residual, rows[(name, "exact")].residual
+        print(f"{name}: approach residual of (17) {paper.approach:.4f} (paper) vs {exact.approach:.4f} (exact) N m; "
+              f"in contact {paper.contact:.4f} vs {exact.contact:.4f} N m")
+        assert exact.approach < 0.3 * paper.approach
