@@ -148,8 +148,10 @@ def free_acceleration(traj: Trajectory, t0: float, t1: float, joint: int = 0) ->
 
 
 def workless_torques(robot: Robot, traj: Trajectory) -> np.ndarray:
-    """:func:`workless_torque` at every sample of a run but the last (N-1, nv), aligned with
-    :func:`closed_loop_residual`."""
+    """:func:`workless_torque` at every sample of a run but the last (N-1, nv).
+
+    The rows align with those of :func:`closed_loop_residual`.
+    """
     return np.array([workless_torque(robot, traj.q[k], traj.v[k]) for k in range(len(traj) - 1)])
 
 
@@ -175,10 +177,10 @@ def summary_table(summaries: dict[str, Summary], keys: tuple[str, ...] | None = 
     rows = keys or tuple(k for k in Summary.__dataclass_fields__ if k not in ("controller", "robot"))
     width = max(len(k) for k in rows)
     cols = [max(12, len(n)) for n in names]
-    lines = [" " * width + "  " + "  ".join(f"{n:>{c}}" for n, c in zip(names, cols))]
+    lines = [" " * width + "  " + "  ".join(f"{n:>{c}}" for n, c in zip(names, cols, strict=True))]
     for key in rows:
         cells = []
-        for n, c in zip(names, cols):
+        for n, c in zip(names, cols, strict=True):
             value = getattr(summaries[n], key)
             text = "-" if value is None else f"{value:.4g}" if isinstance(value, float) else str(value)
             cells.append(f"{text:>{c}}")

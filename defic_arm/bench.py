@@ -24,7 +24,7 @@ from defic_arm.experiment import build
 from defic_arm.robot import WORLD_ALIGNED
 from defic_arm.scenario import Scenario, shipped_scenario
 
-_TICK_SETTINGS = ["surface.stiffness=5e3", "simulation.physics_dt=1e-3", "simulation.torque_limit=\"none\""]
+_TICK_SETTINGS = ["surface.stiffness=5e3", "simulation.physics_dt=1e-3", 'simulation.torque_limit="none"']
 
 
 @dataclass(frozen=True)

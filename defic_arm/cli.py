@@ -26,12 +26,16 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("simulate", help="run a scenario, write trajectory.npz, summary.json and plots")
-    p.add_argument("scenario", nargs="?", help="a scenario TOML file, or the name of one in robots/ (rail_1dof, panda_wall)")
+    p.add_argument(
+        "scenario", nargs="?", help="a scenario TOML file, or the name of one in robots/ (rail_1dof, panda_wall)"
+    )
     p.add_argument("--robot", help="instead of a scenario: any example-robot-data name or URDF path")
     p.add_argument("--frame", help="with --robot: the contact frame (default: the package's tool-frame rule)")
     p.add_argument("--force", type=float, default=10.0, help="with --robot: pushing force [N] (default 10)")
     p.add_argument("--direction", help="with --robot: x,y,z from the tool to the surface (default: a table below)")
-    p.add_argument("--controller", help="law to run instead of the scenario's (fic, fic_ad, defic, defic_aux, defic_ad)")
+    p.add_argument(
+        "--controller", help="law to run instead of the scenario's (fic, fic_ad, defic, defic_aux, defic_ad)"
+    )
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a setting")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--html", action="store_true", help="also write a self-contained meshcat animation, run.html")
@@ -82,11 +86,17 @@ def _simulate(args: argparse.Namespace) -> int:
                 direction = [float(x) for x in args.direction.split(",")]
             except ValueError as err:
                 raise ConfigError(f"--direction takes x,y,z, got {args.direction!r}") from err
-        scenario = Scenario.for_robot(args.robot, frame=args.frame, force=args.force, direction=direction,
-                                      overrides=args.set)
+        scenario = Scenario.for_robot(
+            args.robot, frame=args.frame, force=args.force, direction=direction, overrides=args.set
+        )
     result = run_scenario(
-        scenario, args.out, controller=args.controller, overrides=None if args.robot else args.set, html=args.html,
-        csv=args.csv, progress=not args.quiet,
+        scenario,
+        args.out,
+        controller=args.controller,
+        overrides=None if args.robot else args.set,
+        html=args.html,
+        csv=args.csv,
+        progress=not args.quiet,
     )
     if not args.quiet:
         print(result.table())

@@ -55,7 +55,10 @@ def restitution(zeta: float) -> float:
 
 
 def damping_ratio(e: float) -> float:
-    """Damping ratio whose clamped spring-damper bounces back with restitution ``e`` (inverse of :func:`restitution`)."""
+    """Damping ratio of the clamped spring-damper that bounces back with restitution ``e``.
+
+    The inverse of :func:`restitution`.
+    """
     if not (MIN_RESTITUTION < e <= 1.0):
         raise ConfigError(
             f"restitution must be in ({MIN_RESTITUTION:.4f}, 1] for a spring-damper that never pulls, got {e!r}"

@@ -1,5 +1,6 @@
-"""An experiment: a :class:`~defic_arm.scenario.Scenario` built into plant, nominal model, controller, contact
-and simulator, checked whole before it runs.
+"""An experiment: a :class:`~defic_arm.scenario.Scenario` built into a runnable closed loop.
+
+Plant, nominal model, controller, contact and simulator are built and checked whole before anything runs.
 """
 
 from __future__ import annotations
@@ -77,7 +78,9 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
     target = _target(scenario, plant, contact)
     nominal = plant.scaled(float(scenario.section("nominal")["mass_scale"]))  # before the payload: unmodelled
     if float(robot_cfg["payload_mass"]) > 0.0:
-        plant = plant.with_payload(float(robot_cfg["payload_mass"]), as_array("robot.payload_com", robot_cfg["payload_com"]))
+        plant = plant.with_payload(
+            float(robot_cfg["payload_mass"]), as_array("robot.payload_com", robot_cfg["payload_com"])
+        )
     name, gains = controller_gains(scenario)
     name = controller or name
     # [controller] may hold the gains of several laws (so that --controller can switch): pass each its own.

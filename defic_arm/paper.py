@@ -82,8 +82,11 @@ def rail_scenario(overrides: list[str] | None = None) -> Scenario:
 
 
 def run_rail(controller: str, overrides: list[str] | None = None) -> Trajectory:
-    """Run one law on the rail. A run that diverges (FIC, thrown off the wall) returns its partial
-    trajectory with ``meta["diverged_at"]`` [s] and ``meta["diverged"]`` (the message)."""
+    """Run one law on the rail.
+
+    A run that diverges (FIC, thrown off the wall) returns its partial trajectory with
+    ``meta["diverged_at"]`` [s] and ``meta["diverged"]`` (the message).
+    """
     experiment = build(rail_scenario(overrides), controller=controller)
     try:
         return experiment.run()

@@ -483,7 +483,7 @@ def describe_robots(names: Sequence[str] | None = None) -> list[str]:
     for name in names or example_robot_names():
         try:
             robot = Robot.load(name)
-        except Exception as err:  # noqa: BLE001 - a listing reports every failure and goes on
+        except Exception as err:
             rows.append(f"{name:<28} cannot serve: {err}".splitlines()[0][:160])
             continue
         locked = f", locked: {', '.join(robot.locked_joints)}" if robot.locked_joints else ""

@@ -58,8 +58,11 @@ def run_scenario(
     plots: bool = True,
     progress: bool = False,
 ) -> RunResult:
-    """Build and run a scenario; write ``OUT/trajectory.npz``, ``OUT/summary.json``, ``OUT/run.png``
-    (and ``run.html``, ``trajectory.csv`` if asked). A diverged run still writes what it computed."""
+    """Build and run a scenario, and write its files.
+
+    Writes ``OUT/trajectory.npz``, ``OUT/summary.json``, ``OUT/run.png`` (and ``run.html``,
+    ``trajectory.csv`` if asked). A diverged run still writes what it computed.
+    """
     if not isinstance(scenario, Scenario):
         scenario = Scenario.from_file(shipped_scenario(os.fspath(scenario)), overrides)
     elif overrides:
@@ -116,8 +119,10 @@ def view(path: str | os.PathLike[str], out: str | os.PathLike[str] | None = None
 
 
 def demo(out: str | os.PathLike[str], *, progress: bool = False) -> list[Path]:
-    """The main job: the paper's Fig. 5 and Fig. 6 on the rail, and the Panda pushing on a wall with DEFIC
-    (summary, plots and a meshcat animation). Returns the files written."""
+    """The main job: the paper's figures and a Panda pushing on a wall; returns the files written.
+
+    Fig. 5 and Fig. 6 on the rail, then the Panda with DEFIC: summary, plots and a meshcat animation.
+    """
     from defic_arm.paper import write_figure
 
     out = Path(out)

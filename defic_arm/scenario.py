@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import copy
 import os
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -149,7 +148,9 @@ class Scenario:
         settings: dict[str, Any] = {}
         for section, value in raw.items():
             if section not in SCHEMA:
-                raise ConfigError(f"unknown scenario section [{section}]{suggest(section, SCHEMA)}; valid: {', '.join(SCHEMA)}")
+                raise ConfigError(
+                    f"unknown scenario section [{section}]{suggest(section, SCHEMA)}; valid: {', '.join(SCHEMA)}"
+                )
             if section in _TOP_LEVEL_VALUES:
                 continue
             if not isinstance(value, dict):
@@ -158,7 +159,8 @@ class Scenario:
             for key in value:
                 if key not in valid:
                     raise ConfigError(
-                        f"unknown key {section}.{key}{suggest(key, valid)}; valid keys of [{section}]: {', '.join(valid)}"
+                        f"unknown key {section}.{key}{suggest(key, valid)}; "
+                        f"valid keys of [{section}]: {', '.join(valid)}"
                     )
         for section, keys in SCHEMA.items():
             if section in _TOP_LEVEL_VALUES:
@@ -254,7 +256,9 @@ def _apply_override(raw: dict[str, Any], item: str) -> None:
     dotted, text = item.split("=", 1)
     section, key = (s.strip() for s in dotted.split(".", 1))
     if section not in SCHEMA or section in _TOP_LEVEL_VALUES:
-        raise ConfigError(f"--set {item!r}: unknown section {section!r}{suggest(section, SCHEMA)}; valid: {', '.join(SCHEMA)}")
+        raise ConfigError(
+            f"--set {item!r}: unknown section {section!r}{suggest(section, SCHEMA)}; valid: {', '.join(SCHEMA)}"
+        )
     if key not in SCHEMA[section]:
         raise ConfigError(
             f"--set {item!r}: unknown key {key!r}{suggest(key, SCHEMA[section])}; valid keys of [{section}]: "

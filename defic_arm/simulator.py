@@ -150,7 +150,9 @@ class Simulator:
             return None
         if isinstance(torque_limit, str):
             if torque_limit != "urdf":
-                raise ConfigError(f"torque_limit must be None, 'urdf' or an array of {self.plant.nv}; got {torque_limit!r}")
+                raise ConfigError(
+                    f"torque_limit must be None, 'urdf' or an array of {self.plant.nv}; got {torque_limit!r}"
+                )
             return self.plant.effort_limit
         lim = np.array(torque_limit, dtype=float).reshape(-1)
         if lim.size != self.plant.nv or np.any(~(lim > 0)):
@@ -207,7 +209,7 @@ class Simulator:
         q = plant.check_configuration(plant.q_ref if q0 is None else q0, "q0").copy()
         v = plant.check_velocity(np.zeros(plant.nv) if v0 is None else v0, "v0").copy()
         self.prepare(q)
-        n_steps = int(round(duration / self.control_dt)) + 1
+        n_steps = round(duration / self.control_dt) + 1
         ctrl.reset(q, v)
         self.sensor.reset()
         live_states = ctrl.state_views()

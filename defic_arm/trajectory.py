@@ -134,7 +134,9 @@ class Trajectory:
         except json.JSONDecodeError as err:
             raise TrajectoryFormatError(f"{str(path)!r} has an unreadable header: {err}") from err
         if header.get("format") != FORMAT_TAG:
-            raise TrajectoryFormatError(f"{str(path)!r} is not a defic_arm trajectory (format {header.get('format')!r})")
+            raise TrajectoryFormatError(
+                f"{str(path)!r} is not a defic_arm trajectory (format {header.get('format')!r})"
+            )
         if header.get("version") != FORMAT_VERSION:
             raise TrajectoryFormatError(
                 f"{str(path)!r} was written in trajectory format version {header.get('version')!r}; "

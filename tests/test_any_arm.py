@@ -15,8 +15,21 @@ from defic_arm.posture import choose_posture
 from defic_arm.robot import Robot, describe_robots
 from defic_arm.scenario import Scenario
 
-ARMS = ["panda", "ur3", "ur5", "ur10", "kinova", "xarm7", "z1", "so100", "so101", "talos_arm", "bravo7_no_ee",
-        "asr_twodof", "finger_edu"]
+ARMS = [
+    "panda",
+    "ur3",
+    "ur5",
+    "ur10",
+    "kinova",
+    "xarm7",
+    "z1",
+    "so100",
+    "so101",
+    "talos_arm",
+    "bravo7_no_ee",
+    "asr_twodof",
+    "finger_edu",
+]
 
 
 @pytest.mark.slow
@@ -41,7 +54,9 @@ def test_a_planar_arm_pushes_sideways_when_it_cannot_push_down():
     robot = Robot.load("asr_twodof")  # two joints about z: the tool moves in a horizontal plane
     posture = choose_posture(robot)
     assert abs(posture.direction[2]) < 1e-12
-    with pytest.raises(ConfigError, match=r"cannot push along \[0.0, 0.0, -1.0\].*directions it can push along: \[1, 0, 0\]"):
+    with pytest.raises(
+        ConfigError, match=r"cannot push along \[0.0, 0.0, -1.0\].*directions it can push along: \[1, 0, 0\]"
+    ):
         choose_posture(robot, np.array([0.0, 0.0, -1.0]))
 
 

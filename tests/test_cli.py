@@ -13,8 +13,20 @@ from defic_arm.trajectory import Trajectory
 
 
 def test_simulate_writes_the_trajectory_and_the_summary(tmp_path, capsys):
-    code = main(["simulate", "rail_1dof", "--controller", "defic_ad", "--set", "simulation.duration=2.5",
-                 "--out", str(tmp_path), "--csv", "--quiet"])
+    code = main(
+        [
+            "simulate",
+            "rail_1dof",
+            "--controller",
+            "defic_ad",
+            "--set",
+            "simulation.duration=2.5",
+            "--out",
+            str(tmp_path),
+            "--csv",
+            "--quiet",
+        ]
+    )
     assert code == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["controller"] == "defic_ad" and summary["diverged"] is None
@@ -77,8 +89,22 @@ def test_the_demo_writes_figures_a_run_and_its_animation(tmp_path):
 
 
 def test_the_summary_reports_the_residual_of_17_by_phase(tmp_path):
-    assert main(["simulate", "panda_wall", "--set", 'controller.momentum="exact"', "--controller", "defic",
-                 "--out", str(tmp_path), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "panda_wall",
+                "--set",
+                'controller.momentum="exact"',
+                "--controller",
+                "defic",
+                "--out",
+                str(tmp_path),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     residual = json.loads((tmp_path / "summary.json").read_text())["residual_17_rms"]
     assert set(residual) == {"approach", "contact", "force_error_contact"}
     assert residual["approach"] < 0.1

@@ -9,7 +9,12 @@ from conftest import panda_experiment
 from defic_arm.analysis import closed_loop_residual, summarize, workless_torque
 
 K_I = 50.0  # panda_wall.toml
-FREE_FLIGHT = ["surface.enabled=false", "task.f_des=[5.0, 0.0, 0.0]", "simulation.duration=0.3", "simulation.physics_dt=1e-4"]
+FREE_FLIGHT = [
+    "surface.enabled=false",
+    "task.f_des=[5.0, 0.0, 0.0]",
+    "simulation.duration=0.3",
+    "simulation.physics_dt=1e-4",
+]
 
 
 def _residuals(momentum: str, control_dt: float = 1e-3):
@@ -34,8 +39,10 @@ def test_exact_momentum_keeps_the_residual_of_17_at_discretisation_level(exact):
     traj, r, w = exact
     _, r_half, _ = _residuals("exact", 5e-4)
     res, res_half, work = (np.linalg.norm(x, axis=1).max() for x in (r, r_half, w))
-    print(f"exact momentum: max |residual of (17)| = {res:.4f} N m at 1 ms, {res_half:.4f} at 0.5 ms; "
-          f"max |workless torque| = {work:.3f} N m; max |qd| = {np.abs(traj.v).max():.2f} rad/s")
+    print(
+        f"exact momentum: max |residual of (17)| = {res:.4f} N m at 1 ms, {res_half:.4f} at 0.5 ms; "
+        f"max |workless torque| = {work:.3f} N m; max |qd| = {np.abs(traj.v).max():.2f} rad/s"
+    )
     assert np.abs(traj.v).max() > 3.0  # the arm really moves
     assert res < 0.01 * work
     assert res_half == pytest.approx(res / 2, rel=0.2)  # first order in the control period
@@ -49,8 +56,10 @@ def test_paper_momentum_carries_the_workless_residual_through_q_of_s(paper):
     for k in range(len(w) - 1):
         filtered[k + 1] = filtered[k] + dt * K_I * (w[k] - filtered[k])
     res, work, mismatch = (np.linalg.norm(x, axis=1).max() for x in (r, w, r + filtered))
-    print(f"paper momentum: max |residual of (17)| = {res:.3f} N m, max |workless torque| = {work:.3f} N m, "
-          f"max |residual + Q(s) workless| = {mismatch:.4f} N m")
+    print(
+        f"paper momentum: max |residual of (17)| = {res:.3f} N m, max |workless torque| = {work:.3f} N m, "
+        f"max |residual + Q(s) workless| = {mismatch:.4f} N m"
+    )
     assert res > 0.5 * work > 0.5
     assert mismatch < 0.02 * res
 
@@ -60,10 +69,12 @@ def test_the_two_momentum_forms_move_the_arm_differently(exact, paper):
 
 
 def _energy_drift(physics_dt: float) -> tuple[float, float]:
-    ex = panda_experiment(["surface.enabled=false", "task.f_des=[0.0, 0.0, 0.0]", f"simulation.physics_dt={physics_dt}"], "none")
+    ex = panda_experiment(
+        ["surface.enabled=false", "task.f_des=[0.0, 0.0, 0.0]", f"simulation.physics_dt={physics_dt}"], "none"
+    )
     traj = ex.simulator.run(1.0)
     robot = ex.plant
-    kinetic = np.array([robot.kinetic_energy(q, v) for q, v in zip(traj.q, traj.v)])
+    kinetic = np.array([robot.kinetic_energy(q, v) for q, v in zip(traj.q, traj.v, strict=True)])
     energy = kinetic + np.array([robot.potential_energy(q) for q in traj.q])
     return float(np.abs(energy - energy[0]).max()), float(kinetic.max())
 

@@ -50,7 +50,9 @@ def test_drop_test_returns_the_requested_restitution(e, physics_dt):
 
     The error is first order in omega * physics_dt and grows as e falls: a low restitution needs a finer step.
     """
-    ex = rail_experiment("none", [f"surface.restitution={e}", "surface.gap=0.01", f"simulation.physics_dt={physics_dt}"])
+    ex = rail_experiment(
+        "none", [f"surface.restitution={e}", "surface.gap=0.01", f"simulation.physics_dt={physics_dt}"]
+    )
     traj = ex.simulator.run(0.1, v0=np.array([0.5]))
     touching = traj.f_normal > 0
     first = np.argmax(touching)

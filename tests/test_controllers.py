@@ -16,7 +16,12 @@ F = ForceTarget("force", [-5.0, 0.0, 0.0])
 def test_every_law_of_the_paper_is_registered():
     assert set(CONTROLLERS) == {"fic", "fic_ad", "defic", "defic_aux", "defic_ad", "none"}
     assert controller_parameters("defic_ad") == {
-        "K_I": True, "b_hat": True, "damping": False, "null_damping": False, "momentum": False, "inertia": False,
+        "K_I": True,
+        "b_hat": True,
+        "damping": False,
+        "null_damping": False,
+        "momentum": False,
+        "inertia": False,
         "coriolis": False,
     }
 

@@ -48,7 +48,7 @@ def test_defic_ad_terminal_velocity_and_time_constant(defic_ad):
     v_T, tau = CF.ad_terminal_velocity, CF.ad_time_constant
     assert (v_T, tau) == (pytest.approx(0.2), pytest.approx(0.2))
     for ti in (0.1, 0.2, 0.5, 1.0, 1.5):
-        k = int(round(ti / defic_ad.dt))
+        k = round(ti / defic_ad.dt)
         assert v[k] == pytest.approx(v_T * (1 - math.exp(-t[k] / tau)), abs=2e-3 * v_T)
 
 

@@ -137,7 +137,9 @@ def test_malformed_urdf_is_reported(tmp_path):
 
 
 def test_unknown_frame_lists_the_frames():
-    with pytest.raises(UnknownFrameError, match=r"unknown frame 'panda_hand_tc' \(did you mean 'panda_hand_tcp'.*frames: universe"):
+    with pytest.raises(
+        UnknownFrameError, match=r"unknown frame 'panda_hand_tc' \(did you mean 'panda_hand_tcp'.*frames: universe"
+    ):
         Robot.load("panda", frame="panda_hand_tc")
 
 

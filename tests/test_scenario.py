@@ -27,8 +27,10 @@ def test_rail_scenario_is_table_one():
 
 
 def test_overrides_parse_toml_values():
-    sc = Scenario.from_file(shipped_scenario("rail_1dof"), ["controller.K_I=20", "controller.momentum=exact",
-                                                           "surface.direction=[1, 0, 0]", "simulation.duration=1e-1"])
+    sc = Scenario.from_file(
+        shipped_scenario("rail_1dof"),
+        ["controller.K_I=20", "controller.momentum=exact", "surface.direction=[1, 0, 0]", "simulation.duration=1e-1"],
+    )
     assert sc.section("controller")["K_I"] == 20
     assert sc.section("controller")["momentum"] == "exact"
     assert sc.section("surface")["direction"] == [1, 0, 0]
@@ -74,7 +76,9 @@ def test_a_desired_force_pulling_away_from_the_surface_is_refused():
 
 def test_a_tool_that_starts_inside_the_surface_is_refused():
     with pytest.raises(ConfigError, match="starts inside the surface"):
-        build(Scenario.from_dict({"robot": {"name": "panda"}, "surface": {"point": [0.3, 0, 0.6], "normal": [0, 0, 1]}}))
+        build(
+            Scenario.from_dict({"robot": {"name": "panda"}, "surface": {"point": [0.3, 0, 0.6], "normal": [0, 0, 1]}})
+        )
 
 
 def test_unknown_shipped_scenario_lists_them():

@@ -14,7 +14,9 @@ from defic_arm.target import ForceTarget
 
 
 def test_a_diverging_run_says_when_and_keeps_the_partial_trajectory():
-    with pytest.raises(SimulationDivergedError, match=r"diverged between t=0\.2\d+ s and t=0\.2\d+ s \(control step") as info:
+    with pytest.raises(
+        SimulationDivergedError, match=r"diverged between t=0\.2\d+ s and t=0\.2\d+ s \(control step"
+    ) as info:
         rail_experiment("fic").run()
     err = info.value
     traj = err.trajectory
@@ -55,7 +57,9 @@ def test_bad_duration_is_refused(value, message):
 
 
 def test_same_inputs_give_the_same_numbers():
-    runs = [panda_experiment(["simulation.duration=0.5", "sensor.noise_std=0.5", "sensor.seed=7"]).run() for _ in range(2)]
+    runs = [
+        panda_experiment(["simulation.duration=0.5", "sensor.noise_std=0.5", "sensor.seed=7"]).run() for _ in range(2)
+    ]
     for name in ("q", "v", "tau", "f_ext", "f_meas"):
         np.testing.assert_array_equal(getattr(runs[0], name), getattr(runs[1], name))
 

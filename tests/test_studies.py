@@ -17,9 +17,11 @@ from defic_arm.studies.windup import windup_run
 def test_without_anti_windup_the_held_cart_overshoots_its_approach_speed():
     """Held against a 10 N actuator for 1 s, then released: the designed approach speed is |f_des|/b_hat = 0.2 m/s."""
     with_aw, without = windup_run(True), windup_run(False)
-    print(f"z_F at release: {with_aw.z_force_at_release:.3f} vs {without.z_force_at_release:.3f} N s; "
-          f"peak approach speed {with_aw.approach_speed_max:.3f} vs {without.approach_speed_max:.3f} m/s; "
-          f"peak contact force {with_aw.summary.peak_contact_force:.0f} vs {without.summary.peak_contact_force:.0f} N")
+    print(
+        f"z_F at release: {with_aw.z_force_at_release:.3f} vs {without.z_force_at_release:.3f} N s; "
+        f"peak approach speed {with_aw.approach_speed_max:.3f} vs {without.approach_speed_max:.3f} m/s; "
+        f"peak contact force {with_aw.summary.peak_contact_force:.0f} vs {without.summary.peak_contact_force:.0f} N"
+    )
     assert without.z_force_at_release == pytest.approx(-5.0, abs=0.05)  # int(f_des) over the 1 s hold
     assert abs(with_aw.z_force_at_release) < 0.1
     assert with_aw.approach_speed_max == pytest.approx(0.2, rel=0.01)
@@ -34,8 +36,10 @@ def test_measured_q_of_s_follows_k_i_over_s_plus_k_i():
     """(9): the actuator answers an unmeasured sinusoidal force with -Q(jw) f_w, Q = K_I / (s + K_I)."""
     points = frequency_response(115.0, [5.0, 20.0, 50.0, 115.0, 300.0])
     for p in points:
-        print(f"w = {p.omega:6.1f} rad/s: |Q| {abs(p.measured):.4f} vs {abs(p.predicted):.4f}, "
-              f"phase error {p.phase_error_deg:+.2f} deg")
+        print(
+            f"w = {p.omega:6.1f} rad/s: |Q| {abs(p.measured):.4f} vs {abs(p.predicted):.4f}, "
+            f"phase error {p.phase_error_deg:+.2f} deg"
+        )
     for p in points:
         tol = 0.035 if p.omega <= 115.0 else 0.06
         assert abs(p.magnitude_error) < tol
@@ -50,7 +54,10 @@ def test_a_step_disturbance_is_rejected_in_a_time_proportional_to_one_over_k_i()
     """Pressing on the wall: the force error decays as exp(-K_I t), so the 2 % band is reached at ~ln(20)/K_I."""
     runs = [step_rejection(K) for K in (25.0, 50.0, 115.0, 230.0)]
     for r in runs:
-        print(f"K_I = {r.K_I:5.0f}: recovery {r.recovery_time * 1e3:6.1f} ms, K_I * recovery = {r.K_I * r.recovery_time:.2f}")
+        print(
+            f"K_I = {r.K_I:5.0f}: recovery {r.recovery_time * 1e3:6.1f} ms, "
+            f"K_I * recovery = {r.K_I * r.recovery_time:.2f}"
+        )
         assert r.K_I * r.recovery_time == pytest.approx(np.log(20.0), rel=0.12)
 
 
@@ -69,8 +76,10 @@ def test_mismatched_masses_need_a_higher_k_i_and_a_simplified_nominal_model_stil
 def test_an_unmodelled_payload_bounds_the_usable_k_i():
     """A 1 kg payload the nominal model ignores: DEFIC settles at K_I = 25 but chatters on the wall at K_I = 100."""
     low, high = ki_sweep("payload 1 kg", [25.0, 100.0])
-    print(f"payload 1 kg: K_I = 25 error {low.final_force_error:+.4f} N, settled at {low.settling_time} s; "
-          f"K_I = 100 error {high.final_force_error:+.3f} N, settled: {high.settling_time}")
+    print(
+        f"payload 1 kg: K_I = 25 error {low.final_force_error:+.4f} N, settled at {low.settling_time} s; "
+        f"K_I = 100 error {high.final_force_error:+.3f} N, settled: {high.settling_time}"
+    )
     assert abs(low.final_force_error) < 0.2 and low.settling_time is not None
     assert high.settling_time is None
 
@@ -98,8 +107,10 @@ def test_active_damping_removes_tangential_and_null_space_drift():
     for name, (ex, traj) in runs.items():
         s = summarize(traj)
         drift[name] = (s.tangential_drift, null_space_drift(ex.plant, traj, after=s.settling_time or 0.0))
-        print(f"{name}: tangential drift {drift[name][0] * 1e3:.2f} mm, null-space drift {drift[name][1]:.4f} rad, "
-              f"final force {s.final_force:.3f} N")
+        print(
+            f"{name}: tangential drift {drift[name][0] * 1e3:.2f} mm, null-space drift {drift[name][1]:.4f} rad, "
+            f"final force {s.final_force:.3f} N"
+        )
         assert abs(s.final_force_error_rel) < 0.02
     assert drift["defic_ad"][0] < 0.25 * drift["defic"][0]
     assert drift["defic_ad"][1] < 0.25 * drift["defic"][1]
@@ -123,6 +134,8 @@ def test_the_exact_momentum_shrinks_the_approach_residual_of_17_on_every_shipped
     rows = {(r.scenario, r.momentum): r for r in compare()}
     for name in {s for s, _ in rows}:
         paper, exact = rows[(name, "paper")].residual, rows[(name, "exact")].residual
-        print(f"{name}: approach residual of (17) {paper.approach:.4f} (paper) vs {exact.approach:.4f} (exact) N m; "
-              f"in contact {paper.contact:.4f} vs {exact.contact:.4f} N m")
+        print(
+            f"{name}: approach residual of (17) {paper.approach:.4f} (paper) vs {exact.approach:.4f} (exact) N m; "
+            f"in contact {paper.contact:.4f} vs {exact.contact:.4f} N m"
+        )
         assert exact.approach < 0.3 * paper.approach

@@ -54,8 +54,13 @@ def frequency_response(K_I: float, omegas: list[float], periods: int = 4) -> lis
         duration = settle + periods * 2 * np.pi / omega
         ex = build(
             rail_scenario(
-                ["surface.enabled=false", "task.f_des=[0.0, 0.0, 0.0]", f"controller.K_I={K_I}",
-                 "simulation.physics_dt=2e-4", "simulation.max_speed=1e3"]
+                [
+                    "surface.enabled=false",
+                    "task.f_des=[0.0, 0.0, 0.0]",
+                    f"controller.K_I={K_I}",
+                    "simulation.physics_dt=2e-4",
+                    "simulation.max_speed=1e3",
+                ]
             ),
             controller="defic",
         )
@@ -73,7 +78,9 @@ def frequency_response(K_I: float, omegas: list[float], periods: int = 4) -> lis
         basis = np.column_stack([np.sin(omega * t[keep]), np.cos(omega * t[keep])])
         (a, b), *_ = np.linalg.lstsq(basis, traj.tau[keep, 0], rcond=None)
         # f = a sin + b cos = Im(H e^{j w t}) with H = a + j b; f = -Q f_w  ->  Q = -(a + j b)
-        points.append(FrequencyPoint(omega=float(omega), measured=complex(-a, -b), predicted=complex(q_filter(omega, K_I))))
+        points.append(
+            FrequencyPoint(omega=float(omega), measured=complex(-a, -b), predicted=complex(q_filter(omega, K_I)))
+        )
     return points
 
 

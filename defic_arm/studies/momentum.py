@@ -43,7 +43,9 @@ def compare(scenarios: tuple[str, ...] = ARM_SCENARIOS, law: str = "defic") -> l
     rows = []
     for name in scenarios:
         for momentum in ("paper", "exact"):
-            ex = build(Scenario.from_file(shipped_scenario(name), [f'controller.momentum="{momentum}"']), controller=law)
+            ex = build(
+                Scenario.from_file(shipped_scenario(name), [f'controller.momentum="{momentum}"']), controller=law
+            )
             traj = ex.run()
             rows.append(MomentumRow(name, momentum, residual_phases(ex.plant, traj), summarize(traj).final_force_error))
     return rows
