@@ -44,7 +44,6 @@ MIN_RESTITUTION = math.exp(-2.0)
 #: ``omega * dt = 0.07``, -0.2 % for e = 0.9, -1.5 % for e = 0.597, -5 % for e = 0.3 (1 % at 0.014).
 MAX_OMEGA_DT = 0.1
 
-_ZERO3 = np.zeros(3)
 
 
 def restitution(zeta: float) -> float:
@@ -113,6 +112,7 @@ class CompliantContact:
         object.__setattr__(self, "zeta", damping_ratio(float(self.restitution)))
         # the tip touches when n . p < radius + n . p0
         object.__setattr__(self, "_reach", self.radius + float(self.plane.normal @ self.plane.point))
+        object.__setattr__(self, "_normal_floats", tuple(self.plane.normal.tolist()))
 
     def damping(self, apparent_mass: float) -> float:
         """Damping ``c = 2 zeta sqrt(k m)`` [N s/m] that gives the restitution for a body of ``apparent_mass`` [kg]."""
@@ -132,19 +132,22 @@ class CompliantContact:
             pdot: Its velocity (3,) [m/s].
             damping: Normal damping [N s/m], from :meth:`damping`.
         """
-        n = self.plane.normal
-        depth = self._reach - n @ p  # radius - n . (p - p0)
+        nx, ny, nz = self._normal_floats
+        px, py, pz = p.tolist()  # plain floats: cheaper than NumPy calls on 3-vectors
+        depth = self._reach - (nx * px + ny * py + nz * pz)  # radius - n . (p - p0)
         if depth <= 0.0:
             return None
-        vn = n @ pdot
+        vx, vy, vz = pdot.tolist()
+        vn = nx * vx + ny * vy + nz * vz
         fn = self.stiffness * depth - damping * vn
         if fn <= 0.0:
             return None
+        a, b = fn, 0.0  # force = a n - b pdot
         if self.friction > 0.0:
             # f_t = -mu fn v_t / sqrt(|v_t|^2 + v_eps^2), with v_t = pdot - vn n
-            s = self.friction * fn / math.sqrt(pdot @ pdot - vn * vn + self.slip_velocity**2)
-            force = (fn + s * vn) * n - s * pdot
-        else:
-            force = fn * n
-        torque = np.cross(-self.radius * n, force) if self.radius > 0.0 else _ZERO3
-        return np.concatenate((force, torque))
+            b = self.friction * fn / math.sqrt(vx * vx + vy * vy + vz * vz - vn * vn + self.slip_velocity**2)
+            a = fn + b * vn
+        force = (a * nx - b * vx, a * ny - b * vy, a * nz - b * vz)
+        if self.radius > 0.0:
+            return np.concatenate((force, np.cross(-self.radius * self.plane.normal, force)))
+        return np.array((*force, 0.0, 0.0, 0.0))
