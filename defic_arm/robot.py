@@ -335,7 +335,12 @@ class Robot:
             return geom
         ids = _joint_ids(full, self.locked_joints)
         q_full = self._q_locked if self._q_locked is not None else pin.neutral(full)
-        _, geoms = pin.buildReducedModel(full, [geom], ids, q_full)
+        try:
+            _, geoms = pin.buildReducedModel(full, [geom], ids, q_full)
+        except (RuntimeError, ValueError) as err:
+            raise RobotLoadError(
+                f"cannot lock joints {list(self.locked_joints)} in the meshes of {self.source.urdf!r}: {err}"
+            ) from err
         return geoms[0]
 
     # ------------------------------------------------------------------ shape and names

@@ -59,6 +59,22 @@ class Trajectory:
     surface_normal: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
     meta: dict[str, Any] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        n = np.shape(self.t)[0] if np.ndim(self.t) == 1 else -1
+        widths = {"f_ext": 6, "f_meas": 6, "ee_pos": 3, "ee_vel": 3}
+        for name in ARRAY_NAMES[1:]:
+            arr = getattr(self, name)
+            if np.ndim(arr) != 2 or arr.shape[0] != n or (name in widths and arr.shape[1] != widths[name]):
+                raise TrajectoryFormatError(
+                    f"trajectory array {name!r} has shape {np.shape(arr)}; expected ({n}, "
+                    f"{widths.get(name, 'n')}) to match t of shape {np.shape(self.t)}"
+                )
+        if self.v.shape[1] != self.tau.shape[1]:
+            raise TrajectoryFormatError(f"v has {self.v.shape[1]} columns but tau has {self.tau.shape[1]}")
+        for name, state in self.states.items():
+            if np.shape(state) != self.v.shape:
+                raise TrajectoryFormatError(f"state {name!r} has shape {np.shape(state)}, expected {self.v.shape}")
+
     def __len__(self) -> int:
         return int(self.t.shape[0])
 
@@ -69,8 +85,8 @@ class Trajectory:
 
     @property
     def has_surface(self) -> bool:
-        """Whether the run had a contact surface."""
-        return bool(np.all(np.isfinite(self.surface_normal)))
+        """Whether the run had a contact surface (a finite point and normal)."""
+        return bool(np.all(np.isfinite(self.surface_normal)) and np.all(np.isfinite(self.surface_point)))
 
     @property
     def f_normal(self) -> np.ndarray:

@@ -72,3 +72,10 @@ def test_a_file_of_another_format_version_is_refused(traj, tmp_path):
     np.savez(tmp_path / "future.npz", **data)
     with pytest.raises(TrajectoryFormatError, match="format version 99; this defic_arm reads version 1"):
         Trajectory.load(tmp_path / "future.npz")
+
+
+def test_arrays_of_mismatched_length_are_refused(traj):
+    from dataclasses import replace
+
+    with pytest.raises(TrajectoryFormatError, match="trajectory array 'f_ext' has shape \\(500, 6\\)"):
+        replace(traj, f_ext=traj.f_ext[:-1])
