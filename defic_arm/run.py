@@ -7,7 +7,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from defic_arm.analysis import Summary, residual_phases, summarize
+from defic_arm.analysis import Summary, null_space_drift, residual_phases, summarize
 from defic_arm.errors import SimulationDivergedError, TrajectoryFormatError
 from defic_arm.experiment import Experiment, build
 from defic_arm.robot import Robot
@@ -82,6 +82,9 @@ def run_scenario(
     if traj.has_surface and experiment.controller.target.kind != "torque" and len(traj) > 1:
         # the paper's closed loop (17), on the plant's own dynamics: see analysis.closed_loop_residual
         payload["residual_17_rms"] = residual_phases(experiment.plant, traj).to_dict()
+    if summary.settling_time is not None and experiment.plant.nv > 6:
+        # self-motion of a redundant arm once the force has settled [rad]
+        payload["null_space_drift"] = null_space_drift(experiment.plant, traj, after=summary.settling_time)
     (out / "summary.json").write_text(json.dumps(payload, indent=2) + "\n")
     files.append(out / "summary.json")
     if csv:
