@@ -214,7 +214,7 @@ class Simulator:
         self.sensor.reset()
         live_states = ctrl.state_views()
         log = _Log(n_steps, plant.nq, plant.nv, tuple(live_states))
-        logged = (q, v, None, None, None, None, *live_states.values())  # slots 2-5 filled each tick
+        states = tuple(live_states.values())  # live views: their values before each tick are logged
         rows, taus = log.rows, log.tau
 
         model, data, fid = plant.model, plant.data, plant.frame_id
@@ -233,7 +233,7 @@ class Simulator:
             J, p, pdot, w = _contact_state(model, data, fid, q, v, contact, damping)
             wrench = zero6 if w is None else w
             meas = wrench if ideal else measure(wrench, data.oMf[fid].rotation)
-            np.concatenate((q, v, wrench, meas, p, pdot, *logged[6:]), out=rows[k])
+            np.concatenate((q, v, wrench, meas, p, pdot, *states), out=rows[k])
             tau = ctrl.torque(q, v, meas)  # saturated by the controller itself, at torque_limit
             taus[k] = tau
             if k == n_steps - 1:
@@ -257,7 +257,6 @@ class Simulator:
                     q += h * v
                 else:
                     q = pin.integrate(model, q, h * v)
-                    logged = (q, *logged[1:])
             if not v @ v < max_speed2:  # also catches NaN
                 if bar is not None:
                     bar.close()
@@ -270,7 +269,7 @@ class Simulator:
                     step=k,
                     trajectory=log.trajectory(k + 1, self, meta),
                 )
-            if bar is not None and k % 100 == 0:
+            if bar is not None and k % 100 == 99:
                 bar.update(100)
         if bar is not None:
             bar.close()
