@@ -87,3 +87,12 @@ def test_zero_infinite_and_huge_effort_limits_mean_no_limit():
     robot = Robot.load("ur5")
     robot.model.effortLimit = np.array([0.0, np.inf, 1.7e308, 28.0, -1.0, 150.0])
     np.testing.assert_array_equal(robot.effort_limit, [np.inf, np.inf, np.inf, 28.0, np.inf, 150.0])
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [("-1e-4", "physics_dt must be > 0, got -0.0001"), ("nan", "physics_dt must be finite, got nan")],
+)
+def test_bad_physics_step_is_refused(value, message):
+    with pytest.raises(ConfigError, match=message):
+        rail_experiment(None, [f"simulation.physics_dt={value}"])
