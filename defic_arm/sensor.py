@@ -97,8 +97,9 @@ class SensorSpec:
         )
 
 
-def tool_gravity_wrench(mass: float, com_sensor: np.ndarray, rotation_sensor_to_world: np.ndarray,
-                        gravity: np.ndarray) -> np.ndarray:
+def tool_gravity_wrench(
+    mass: float, com_sensor: np.ndarray, rotation_sensor_to_world: np.ndarray, gravity: np.ndarray
+) -> np.ndarray:
     """The tool's weight as the sensor reads it (6,), world-aligned, about the sensor origin [N, N m].
 
     .. math::  w_{tool} = [\\,m g,\\; (R c) \\times (m g)\\,]
@@ -165,7 +166,9 @@ class ForceSensor:
         R = np.eye(3) if rotation_sensor_to_world is None else rotation_sensor_to_world
         return tool_gravity_wrench(self._est_mass, self._est_com, R, self._gravity)
 
-    def measure(self, wrench_contact_world: np.ndarray, rotation_sensor_to_world: np.ndarray | None = None) -> np.ndarray:
+    def measure(
+        self, wrench_contact_world: np.ndarray, rotation_sensor_to_world: np.ndarray | None = None
+    ) -> np.ndarray:
         """The reading (6,) for this control tick, from the true contact wrench (6,).
 
         Args:

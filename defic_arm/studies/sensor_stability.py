@@ -1,43 +1,57 @@
-"""The highest stable ``K_I`` of DEFIC on the rail, for a given force sensor: measured, and predicted.
+"""The highest stable ``K_I`` of DEFIC on the rail for a given force sensor: measured, and predicted.
 
 The case. DEFIC (4) on the paper's rail (``robots/rail_1dof.toml``: ``m = m_hat = 5 kg``, a 1e7 N/m wall of
 restitution 0.597, ``f_des = -5 N``, 1 ms control), with the wall at zero gap: the cart starts at rest,
 touching the wall with no force, and the law's first output pushes it with ``|f_des|``. The run starts in
 contact because the stability limit belongs to the contact loop: in free motion ``f_ext = 0`` and the sensor
-closes no loop (its noise and bias enter open loop), so an approach would add 0.75 s of simulation and an
-impact at 0.75 m/s whose bounce, not the loop, would decide the first half second. The step of the first
-output is the excitation.
+closes no loop (its noise and bias enter open loop), so an approach would only add 0.75 s of simulation and an
+impact at 0.75 m/s whose bounce, not the loop, would rule the first half second. The step of the first output
+into the wall is the excitation, the same for every gain and sensor.
 
 The criterion (:class:`StabilityCriterion`). A run of ``duration`` seconds is **stable** if it does not
-diverge (no joint speed above ``max_speed``: :class:`~defic_arm.errors.SimulationDivergedError`) and if the
-true contact force stays within ``band * |f_des|`` of ``f_des`` at every control tick of the last ``window``
-seconds. Anything else (a growing oscillation, a cart that bounces, noise that the loop amplifies beyond the
-band) counts as unstable. With a noisy sensor the "limit" is therefore operational: the highest gain at which
-the force stays in the band, which falls as the noise grows, while the linear stability limit does not move.
+diverge (a cart speed above ``max_speed``: :class:`~defic_arm.errors.SimulationDivergedError`) and if the true
+contact force stays within ``band * |f_des|`` of ``f_des`` at every control tick of the last ``window``
+seconds. Anything else counts as unstable: a growing oscillation, a cart that keeps bouncing off the wall,
+noise that the loop amplifies beyond the band, or a transient too slow to settle in ``duration - window``.
+With a noisy sensor the limit is therefore operational: the highest gain at which the force stays in the band,
+which falls as the noise grows although the linear stability limit does not move.
 
 The search (:func:`highest_stable_gain`). Both ends of the bracket are run first (the low end must be stable,
-the high end unstable), then ``steps`` bisections at the geometric mean of the current bracket, each halving
-its log-width: the limit is known to within a factor ``(hi / lo) ** (1 / 2**steps)``. Everything is seeded
-and deterministic; the reported limit is the highest gain found stable.
+the high end unstable), then ``steps`` bisections at the geometric mean of the current bracket: the limit is
+known to within a factor ``(hi / lo) ** (1 / 2**steps)``. Everything is seeded and deterministic; the reported
+limit is the highest gain found stable. (Stability need not be monotone in the gain; bisection finds one
+crossing.)
 
-The theory (:class:`Theory`). On a stiff wall the contact force follows the actuator far below the contact's
-resonance ``sqrt(k / m)`` (1414 rad/s here), and the characteristic equation of the loop,
-``m s^2 (s + K_I) + Z(s) (s + K_I H(s)) = 0`` (``Z = k + c s`` the wall, ``H`` the sensor), reduces to
-``s + K_I H(s) = 0``: the DOB loop ``K_I H(s) / s`` of (9), which with an ideal sensor is stable for every
-gain. A pure delay ``H = exp(-s tau_d)`` reaches phase margin zero at ``K_I = pi / (2 tau_d)``
-(:attr:`Theory.pure_delay`). The sampled controller adds its own lag: the reading of tick ``k`` enters the
-force integral after tick ``k``'s output, so it acts one period later, held for one period (half a period
-more on average), ``1.5 dt`` in all; a sensor sampling every ``N`` control ticks adds ``(N - 1) dt / 2``.
-:attr:`Theory.continuous` solves ``arg H(jw) = -pi / 2``, ``K_I = w / |H(jw)|`` with
-``H = exp(-s T) / (1 + s / w_c)`` and that total delay ``T``. :attr:`Theory.sampled` is the exact linear
-answer: the closed loop of plant, wall, sensor and controller as the simulator steps it (semi-implicit Euler
-substeps, zero-order hold, the delay line, the hold, the filter), linearised about the pressed state (the
-contact is linear while it presses), whose spectral radius reaches one at that gain.
+The theory (:func:`theory`). The loop's characteristic equation is
+``m s^2 (s + K_I) + Z(s) (s + K_I H(s)) = 0``, with ``Z = k + c s`` the wall and ``H`` the sensor; with an
+ideal sensor it factors and is stable for every gain. On a stiff wall (resonance ``sqrt(k / m) = 1414
+rad/s``) and below it, it reduces to ``s + K_I H(s) = 0``: the DOB loop ``K_I H(s) / s`` of (9).
+
+- :attr:`Theory.pure_delay`: ``H = exp(-s tau_d)`` reaches phase margin zero at ``K_I = pi / (2 tau_d)``.
+- :attr:`Theory.continuous`: the sampled controller adds its own lag. The reading of tick ``k`` enters the
+  force integral after tick ``k``'s output and acts, held, over the next period: ``1.5 dt`` on average. A sensor
+  that samples every ``N`` ticks adds ``(N - 1) dt / 2``; the filter as discretised (the current sample
+  enters, ``y_k = y_{k-1} + alpha (u_k - y_{k-1})``) is the continuous one advanced by ``dt / 2``. With the
+  total delay ``T``, solve ``arg H(jw) = -pi / 2``, ``K_I = w / |H(jw)|``, ``H = exp(-s T) / (1 + s / w_c)``.
+  An approximation: it ignores the wall's resonance and holds while ``w`` is well below the sampling rates.
+- :attr:`Theory.sampled`: the exact linear answer. The closed loop of cart, wall, sensor and controller as the
+  simulator steps it (semi-implicit Euler substeps, zero-order hold, delay line, hold, filter) is linear while
+  the wall presses; the gain at which its spectral radius reaches one is the small-signal limit. While the
+  cart stays pressed this model reproduces the simulator to 1e-10 N.
+- :attr:`Theory.no_lift_off`: the step into the wall overshoots, and a sensor that lags lets it overshoot far
+  enough for the rebound to lift the cart off. Contact then breaks the linear model: the cart bounces, and the
+  bouncing grows at gains the linear loop would tolerate. This is the highest gain at which the linear
+  response to the starting step never asks the wall to pull: below it the simulated run *is* the linear
+  response. The measured limit lies between this bound and :attr:`Theory.sampled` (a small-signal
+  instability is caught by the band even without lift-off).
+- :attr:`Theory.noise`: the gain at which ``NOISE_SIGMAS`` standard deviations of the linear loop's stationary
+  force error, driven by the sensor's white noise, fill the band.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -49,6 +63,10 @@ from defic_arm.paper import rail_scenario
 from defic_arm.sensor import SensorSpec
 from defic_arm.simulator import Simulator
 from defic_arm.validation import positive
+
+#: Peak of the force error in the window, in standard deviations of the linear loop's noise response, that
+#: :attr:`Theory.noise` assumes: about the largest of a few hundred correlated Gaussian samples.
+NOISE_SIGMAS = 3.0
 
 
 @dataclass(frozen=True)
@@ -95,19 +113,24 @@ class Verdict:
 
 @dataclass(frozen=True)
 class Theory:
-    """What linear analysis predicts for the limit (see the module docstring).
+    """What linear analysis predicts for the limit (see the module docstring), gains in [1/s].
 
     Attributes:
-        pure_delay: ``pi / (2 tau_d)`` [1/s] for the sensor's delay alone; ``None`` without delay.
-        total_delay: ``tau_d + 1.5 dt + (N - 1) dt / 2`` [s]: the sensor's delay and the sampling's lag.
-        continuous: Phase margin zero of ``K_I exp(-s T) / (s (1 + s / w_c))`` with that delay [1/s].
-        sampled: Spectral radius one of the exact sampled linear loop [1/s].
+        pure_delay: ``pi / (2 tau_d)`` for the sensor's delay alone; ``None`` without delay.
+        total_delay: ``tau_d + 1.5 dt + (N - 1) dt / 2`` [s]: the sensor's delay and the sampling's lags.
+        continuous: Phase margin zero of ``K_I exp(-s T) / (s (1 + s / w_c))`` (``T`` less ``dt / 2`` with a filter).
+        sampled: Spectral radius one of the exact sampled linear loop: the small-signal limit.
+        no_lift_off: The highest gain whose linear response to the starting step never pulls on the wall.
+        noise: The gain at which ``NOISE_SIGMAS`` standard deviations of the noise-driven force error fill the
+            band; ``None`` without noise.
     """
 
     pure_delay: float | None
     total_delay: float
     continuous: float
     sampled: float
+    no_lift_off: float
+    noise: float | None
 
 
 @dataclass(frozen=True)
@@ -121,8 +144,8 @@ class StabilityLimit:
         bracket: The bracket the search started from [1/s].
         steps: Number of bisections.
         criterion: The stability criterion.
-        runs: Every run, in the order made.
         theory: The linear predictions.
+        runs: Every run, in the order made.
     """
 
     sensor: SensorSpec
@@ -131,12 +154,12 @@ class StabilityLimit:
     bracket: tuple[float, float]
     steps: int
     criterion: StabilityCriterion
-    runs: tuple[Verdict, ...] = field(repr=False)
     theory: Theory
+    runs: tuple[Verdict, ...] = field(repr=False)
 
     @property
     def ratio_to_sampled(self) -> float:
-        """The measured limit over the exact linear one (1 when they agree)."""
+        """The measured limit over the small-signal one, :attr:`Theory.sampled`."""
         return self.K_I / self.theory.sampled
 
 
@@ -169,7 +192,7 @@ def run_verdict(sensor: SensorSpec, K_I: float, criterion: StabilityCriterion = 
 def highest_stable_gain(
     sensor: SensorSpec,
     *,
-    bracket: tuple[float, float] = (50.0, 4000.0),
+    bracket: tuple[float, float] = (20.0, 4000.0),
     steps: int = 8,
     criterion: StabilityCriterion = StabilityCriterion(),
 ) -> StabilityLimit:
@@ -178,7 +201,7 @@ def highest_stable_gain(
     Raises:
         ConfigError: A bad bracket, or one whose low end is not stable or whose high end is not unstable.
     """
-    lo, hi = (positive("bracket low", bracket[0]), positive("bracket high", bracket[1]))
+    lo, hi = positive("bracket low", bracket[0]), positive("bracket high", bracket[1])
     if not lo < hi:
         raise ConfigError(f"the bracket must be (low, high) with low < high, got {bracket!r}")
     if steps < 0:
@@ -200,8 +223,8 @@ def highest_stable_gain(
         bracket=(float(bracket[0]), float(bracket[1])),
         steps=steps,
         criterion=criterion,
+        theory=theory(sensor, criterion),
         runs=tuple(runs),
-        theory=theory(sensor),
     )
 
 
@@ -219,23 +242,30 @@ def _sensor_steps(sensor: SensorSpec, dt: float) -> tuple[int, int, float]:
     return delay, hold, alpha
 
 
-def continuous_limit(sensor: SensorSpec, dt: float) -> tuple[float, float]:
-    """``(K_I, T)``: phase margin zero of ``K_I exp(-s T) / (s (1 + s / w_c))``, ``T`` the total delay [s]."""
+def total_delay(sensor: SensorSpec, dt: float) -> float:
+    """``tau_d + 1.5 dt + (N - 1) dt / 2`` [s]: the delay, the controller's sampling lag and the sensor's hold."""
     delay, hold, _ = _sensor_steps(sensor, dt)
-    T = delay * dt + 1.5 * dt + (hold - 1) * dt / 2.0
-    wc = math.inf if sensor.cutoff_hz is None else 2.0 * math.pi * sensor.cutoff_hz
+    return delay * dt + 1.5 * dt + (hold - 1) * dt / 2.0
 
-    def phase_lag(w: float) -> float:  # -arg H(jw) - pi/2
+
+def continuous_limit(sensor: SensorSpec, dt: float) -> float:
+    """Phase margin zero of ``K_I exp(-s T) / (s (1 + s / w_c))`` [1/s] (module docstring)."""
+    T = total_delay(sensor, dt)
+    wc = math.inf
+    if sensor.cutoff_hz is not None:
+        wc = 2.0 * math.pi * sensor.cutoff_hz
+        T -= dt / 2.0  # the current-sample discretisation of the filter leads the continuous one by dt / 2
+
+    def lag(w: float) -> float:  # -arg H(jw) - pi / 2
         return w * T + (0.0 if math.isinf(wc) else math.atan(w / wc)) - math.pi / 2.0
 
-    w = brentq(phase_lag, 1e-9, math.pi / (2.0 * T) * (1 + 1e-12))
-    magnitude = 1.0 if math.isinf(wc) else 1.0 / math.hypot(1.0, w / wc)
-    return w / magnitude, T
+    w = brentq(lag, 1e-9, math.pi / (2.0 * T) * (1.0 + 1e-12))
+    return w * (1.0 if math.isinf(wc) else math.hypot(1.0, w / wc))
 
 
 @dataclass(frozen=True)
 class _RailLoop:
-    """The rail's linear data: plant and nominal mass [kg], wall stiffness [N/m] and damping [N s/m], steps [s]."""
+    """The rail's linear data: masses [kg], wall stiffness [N/m] and damping [N s/m], steps [s], f_des [N]."""
 
     mass: float
     mass_hat: float
@@ -244,77 +274,132 @@ class _RailLoop:
     physics_dt: float
     substeps: int
     dt: float
+    f_des: float
 
 
 def _rail_loop() -> _RailLoop:
     ex = _experiment(115.0)
-    sim = ex.simulator
+    sim, n = ex.simulator, ex.simulator.contact.plane.normal
     return _RailLoop(
-        mass=float(ex.plant.apparent_mass(ex.q0, sim.contact.plane.normal)),
-        mass_hat=float(ex.controller.robot.apparent_mass(ex.q0, sim.contact.plane.normal)),
+        mass=float(ex.plant.apparent_mass(ex.q0, n)),
+        mass_hat=float(ex.controller.robot.apparent_mass(ex.q0, n)),
         stiffness=float(sim.contact.stiffness),
         damping=float(sim.contact_damping),
         physics_dt=sim.physics_dt,
         substeps=sim.substeps,
         dt=sim.control_dt,
+        f_des=float(ex.controller.target.wrench[0]),
     )
 
 
-def _period_map(K_I: float, loop: _RailLoop, delay: int, hold: int, alpha: float) -> np.ndarray:
-    """The linear map of the loop's state over one hold period (``hold`` control ticks).
+def _substep_map(loop: _RailLoop) -> tuple[np.ndarray, np.ndarray]:
+    """``(P, B)``: ``(x, v)`` after the substeps of one control period under a held force ``u``, ``P (x, v) + B u``.
 
-    State, in deviations from the pressed equilibrium: ``[x, v, z, line_1..line_delay, held, y]``, with ``x``
-    the cart's position toward the wall, ``z`` the force integral, ``line`` the delay line (oldest first),
-    ``held`` the sample and ``y`` the filter's output. Per tick, as :class:`~defic_arm.simulator.Simulator` and
-    :class:`~defic_arm.controllers.defic.DEFIC` do it: ``f = -k x - c v``; the sensor shifts, samples (at
-    the first tick of the period) and filters; ``u = -K_I (m_hat v + z)``; ``z += dt (f_des - y)``; then the
-    substeps ``v += h (u + f) / m``, ``x += h v``.
+    One semi-implicit Euler substep in contact: ``v' = v + h (u - k x - c v) / m``, ``x' = x + h v'``.
     """
     m, k, c, h = loop.mass, loop.stiffness, loop.damping, loop.physics_dt
-    # one substep of (x, v) under force u: v' = v + h(u - k x - c v)/m, x' = x + h v'
     a = np.array([[1.0 - h * h * k / m, h * (1.0 - h * c / m)], [-h * k / m, 1.0 - h * c / m]])
     b = np.array([h * h / m, h / m])
     P, B = np.eye(2), np.zeros(2)
     for _ in range(loop.substeps):
         P, B = a @ P, a @ B + b
+    return P, B
+
+
+def _tick_map(K_I: float, loop: _RailLoop, delay: int, alpha: float, sample: bool) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, b)``: the loop's state over one control tick, ``A X + b w`` for a noise sample ``w`` [N].
+
+    State, in deviations from the pressed equilibrium (penetration ``-f_des / k``, ``z = 0``, readings
+    ``f_des``): ``[x, v, z, line_1..line_delay, held, y]``, with ``x`` the cart's penetration into the wall,
+    ``z`` the force integral, ``line`` the delay line (oldest first), ``held`` the sample and ``y`` the filter's
+    output. Per tick, as :class:`~defic_arm.simulator.Simulator` and :class:`~defic_arm.controllers.defic.DEFIC`
+    do it: ``f = -k x - c v``; the sensor shifts its line, samples (if ``sample``: ``held = delayed + w``) and
+    filters; the output is ``u = -K_I (m_hat v + z)`` with ``z`` before this tick's update
+    ``z += dt (f_des - y)``; then the substeps.
+    """
+    P, B = _substep_map(loop)
     n = 3 + delay + 2
     ix, iv, iz, iheld, iy = 0, 1, 2, 3 + delay, 4 + delay
-    force = np.zeros(n)
-    force[[ix, iv]] = [-k, -c]
-    total = np.eye(n)
-    for tick in range(hold):
-        A = np.zeros((n, n))
-        if delay:
-            delayed = np.eye(n)[3]  # the oldest entry
-            for i in range(delay - 1):
-                A[3 + i, 4 + i] = 1.0
-            A[3 + delay - 1] = force
-        else:
-            delayed = force
-        A[iheld] = delayed if tick == 0 else np.eye(n)[iheld]
-        A[iy] = (1.0 - alpha) * np.eye(n)[iy] + alpha * A[iheld]
-        A[iz] = np.eye(n)[iz] - loop.dt * A[iy]
-        u = -K_I * (loop.mass_hat * np.eye(n)[iv] + np.eye(n)[iz])  # uses z before this tick's update
-        A[[ix, iv]] = P @ np.eye(n)[[ix, iv]] + np.outer(B, u)
-        total = A @ total
-    return total
+    e = np.eye(n)
+    force = -loop.stiffness * e[ix] - loop.damping * e[iv]
+    A, b = np.zeros((n, n)), np.zeros(n)
+    if delay:
+        delayed = e[3]  # the oldest entry
+        A[3 : 3 + delay - 1, 4 : 4 + delay - 1] = np.eye(delay - 1)
+        A[3 + delay - 1] = force
+    else:
+        delayed = force
+    A[iheld] = delayed if sample else e[iheld]
+    b[iheld] = 1.0 if sample else 0.0
+    A[iy], b[iy] = (1.0 - alpha) * e[iy] + alpha * A[iheld], alpha * b[iheld]
+    A[iz], b[iz] = e[iz] - loop.dt * A[iy], -loop.dt * b[iy]
+    u = -K_I * (loop.mass_hat * e[iv] + e[iz])
+    A[[ix, iv]] = P @ e[[ix, iv]] + np.outer(B, u)
+    return A, b
+
+
+def _period_map(K_I: float, loop: _RailLoop, delay: int, hold: int, alpha: float) -> tuple[np.ndarray, np.ndarray]:
+    """The loop's map over one hold period (a sampling tick, then ``hold - 1`` that keep the sample), ``(A, b)``."""
+    A, b = _tick_map(K_I, loop, delay, alpha, sample=True)
+    if hold > 1:
+        keep = np.linalg.matrix_power(_tick_map(K_I, loop, delay, alpha, sample=False)[0], hold - 1)
+        A, b = keep @ A, keep @ b
+    return A, b
 
 
 def spectral_radius(K_I: float, sensor: SensorSpec, loop: _RailLoop | None = None) -> float:
     """Per-tick spectral radius of the sampled linear loop: below 1 exactly when it is stable."""
     loop = loop or _rail_loop()
     delay, hold, alpha = _sensor_steps(sensor, loop.dt)
-    rho = float(np.abs(np.linalg.eigvals(_period_map(K_I, loop, delay, hold, alpha))).max())
-    return rho ** (1.0 / hold)
+    A, _ = _period_map(K_I, loop, delay, hold, alpha)
+    return float(np.abs(np.linalg.eigvals(A)).max()) ** (1.0 / hold)
+
+
+def linear_step_response(K_I: float, sensor: SensorSpec, duration: float, loop: _RailLoop | None = None) -> np.ndarray:
+    """The contact force [N] at each control tick of the linear loop, from the simulator's start (no noise).
+
+    The start: touching the wall with no force, every reading zero, ``z = 0``. The linear model lets the wall
+    pull (a positive force), which the real contact cannot: where this is positive the cart has lifted off.
+    """
+    loop = loop or _rail_loop()
+    delay, hold, alpha = _sensor_steps(sensor, loop.dt)
+    sample, _ = _tick_map(K_I, loop, delay, alpha, sample=True)
+    keep, _ = _tick_map(K_I, loop, delay, alpha, sample=False)
+    X = np.full(3 + delay + 2, -loop.f_des)  # readings of zero are -f_des off the equilibrium's
+    X[:3] = (loop.f_des / loop.stiffness, 0.0, 0.0)  # penetration 0 is f_des / k off the equilibrium's
+    n = round(duration / loop.dt) + 1
+    out = np.empty(n)
+    for k in range(n):
+        out[k] = loop.f_des - loop.stiffness * X[0] - loop.damping * X[1]
+        X = (sample if k % hold == 0 else keep) @ X
+    return out
+
+
+def noise_force_std(K_I: float, sensor: SensorSpec, loop: _RailLoop | None = None) -> float:
+    """Stationary standard deviation [N] of the contact force driven by the sensor's noise (its x component).
+
+    The discrete Lyapunov sum ``S = sum_j A^j Q (A^j)^T`` over hold periods (sampling instants), by doubling.
+    """
+    loop = loop or _rail_loop()
+    delay, hold, alpha = _sensor_steps(sensor, loop.dt)
+    A, b = _period_map(K_I, loop, delay, hold, alpha)
+    std = float(np.broadcast_to(np.asarray(sensor.noise_std, dtype=float), (6,))[0])
+    S = std**2 * np.outer(b, b)
+    for _ in range(60):  # after j doublings S sums 2**j periods
+        S = S + A @ S @ A.T
+        A = A @ A
+    c = np.zeros(len(b))
+    c[:2] = (-loop.stiffness, -loop.damping)
+    return math.sqrt(max(float(c @ S @ c), 0.0))
 
 
 def sampled_limit(
-    sensor: SensorSpec, bracket: tuple[float, float] = (1.0, 1e5), loop: _RailLoop | None = None
+    sensor: SensorSpec, loop: _RailLoop | None = None, bracket: tuple[float, float] = (1.0, 1e5)
 ) -> float:
     """The lowest gain in ``bracket`` at which the sampled linear loop's spectral radius reaches one [1/s].
 
-    The search starts at the bracket's low end (stable there) and walks up by 2 % until the loop is unstable,
-    then bisects: the first crossing, not another one further up.
+    The search walks up from the bracket's low end by 2 % until the loop is unstable, then solves: the first
+    crossing, not a later one.
     """
     loop = loop or _rail_loop()
     lo = bracket[0]
@@ -328,29 +413,54 @@ def sampled_limit(
     return float(brentq(lambda K: spectral_radius(K, sensor, loop) - 1.0, lo, hi, xtol=1e-6 * lo))
 
 
-def theory(sensor: SensorSpec) -> Theory:
-    """The linear predictions of the limit for this sensor on the rail (noise and bias do not enter)."""
+def _bisect(ok: Callable[[float], bool], lo: float, hi: float, rel: float = 1e-4) -> float:
+    """The highest gain in ``[lo, hi]`` with ``ok(K)`` (``ok(lo)`` assumed true), by geometric bisection."""
+    if ok(hi):
+        return hi
+    while hi / lo > 1.0 + rel:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
+
+
+def theory(sensor: SensorSpec, criterion: StabilityCriterion = StabilityCriterion()) -> Theory:
+    """The linear predictions of the limit for this sensor on the rail (noise and bias do not move the first four)."""
     loop = _rail_loop()
-    K_cont, T = continuous_limit(sensor, loop.dt)
     delay = round(sensor.delay / loop.dt) * loop.dt
+    sampled = sampled_limit(sensor, loop)
+    lo = 1.0
+
+    def stays_pressed(K: float) -> bool:
+        return bool(np.all(linear_step_response(K, sensor, criterion.duration, loop)[1:] < 0.0))
+
+    noise = None
+    if np.asarray(sensor.noise_std, dtype=float).reshape(-1)[0] > 0:
+        band = criterion.band * abs(loop.f_des)
+        noise = _bisect(lambda K: NOISE_SIGMAS * noise_force_std(K, sensor, loop) <= band, lo, sampled * 0.999)
     return Theory(
         pure_delay=pure_delay_limit(delay) if delay > 0 else None,
-        total_delay=T,
-        continuous=K_cont,
-        sampled=sampled_limit(sensor, loop=loop),
+        total_delay=total_delay(sensor, loop.dt),
+        continuous=continuous_limit(sensor, loop.dt),
+        sampled=sampled,
+        no_lift_off=_bisect(stays_pressed, lo, sampled),
+        noise=noise,
     )
 
 
 __all__ = [
+    "NOISE_SIGMAS",
     "StabilityCriterion",
     "StabilityLimit",
     "Theory",
     "Verdict",
     "continuous_limit",
     "highest_stable_gain",
+    "linear_step_response",
+    "noise_force_std",
     "pure_delay_limit",
     "run_verdict",
     "sampled_limit",
     "spectral_radius",
     "theory",
+    "total_delay",
 ]
