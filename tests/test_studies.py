@@ -37,8 +37,8 @@ def test_measured_q_of_s_follows_k_i_over_s_plus_k_i():
     points = frequency_response(115.0, [5.0, 20.0, 50.0, 115.0, 300.0])
     for p in points:
         print(
-            f"w = {p.omega:6.1f} rad/s: |Q| {abs(p.measured):.4f} vs {abs(p.predicted):.4f}, "
-            f"phase error {p.phase_error_deg:+.2f} deg"
+            f"w = {p.omega:6.1f} rad/s: |Q| {abs(p.measured):.4f} vs {abs(p.predicted):.4f} by (9), "
+            f"{abs(p.predicted_sampled):.4f} sampled; phase error {p.phase_error_deg:+.2f} deg"
         )
     for p in points:
         tol = 0.035 if p.omega <= 115.0 else 0.06
@@ -46,6 +46,8 @@ def test_measured_q_of_s_follows_k_i_over_s_plus_k_i():
         # the 1 ms control adds about half a sample of lag, -w dt / 2, to the continuous-time Q
         lag = -np.degrees(p.omega * 1e-3 / 2)
         assert p.phase_error_deg == pytest.approx(lag, abs=1.0 + 0.1 * abs(lag))
+        # and the loop as it is sampled (1 ms control, 0.2 ms physics) is predicted exactly
+        assert abs(p.measured / p.predicted_sampled - 1) < 1e-4
     cutoff = next(p for p in points if p.omega == 115.0)
     assert abs(cutoff.measured) == pytest.approx(1 / np.sqrt(2), rel=0.035)  # -3 dB at w = K_I
 
@@ -59,6 +61,7 @@ def test_a_step_disturbance_is_rejected_in_a_time_proportional_to_one_over_k_i()
             f"K_I * recovery = {r.K_I * r.recovery_time:.2f}"
         )
         assert r.K_I * r.recovery_time == pytest.approx(np.log(20.0), rel=0.12)
+        assert r.recovery_time == pytest.approx(r.predicted_recovery, rel=0.12)
 
 
 def test_mismatched_masses_need_a_higher_k_i_and_a_simplified_nominal_model_still_settles():
@@ -82,6 +85,7 @@ def test_an_unmodelled_payload_bounds_the_usable_k_i():
     )
     assert abs(low.final_force_error) < 0.2 and low.settling_time is not None
     assert high.settling_time is None
+    assert high.contact_losses > 3 * low.contact_losses
 
 
 def test_joint_friction_in_the_plant_is_rejected_at_steady_state():

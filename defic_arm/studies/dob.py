@@ -24,11 +24,12 @@ from defic_arm.simulator import Disturbance, Simulator
 
 @dataclass(frozen=True)
 class FrequencyPoint:
-    """The measured and predicted ``Q(j w)`` at one angular frequency ``w`` [rad/s]."""
+    """At one angular frequency ``w`` [rad/s]: ``Q(j w)`` measured, by (9), and of the sampled loop."""
 
     omega: float
     measured: complex
     predicted: complex
+    predicted_sampled: complex
 
     @property
     def magnitude_error(self) -> float:
@@ -44,6 +45,21 @@ class FrequencyPoint:
 def q_filter(omega: np.ndarray | float, K_I: float) -> np.ndarray | complex:
     """``Q(j w) = K_I / (j w + K_I)``, (9)."""
     return K_I / (1j * np.asarray(omega) + K_I)
+
+
+def q_filter_sampled(omega: np.ndarray | float, K_I: float, dt: float, substeps: int = 1) -> np.ndarray | complex:
+    """``Q`` of the loop as simulated: control every ``dt``, the disturbance read at each of ``substeps`` steps.
+
+    With ``f_des = 0`` and no contact, DEFIC's state is ``S = m_hat xd`` and the law holds ``f[k] = -K_I S[k]``
+    over a period, so ``S[k+1] = (1 - K_I dt) S[k] + dt fw_bar[k]``, where ``fw_bar[k]`` is the disturbance
+    averaged over the period's physics steps, ``A(w) f_w(t_k)`` with ``A = mean_s e^{j w s h}``. Hence
+    ``f[k] / f_w(t_k) = -K_I dt A / (e^{j w dt} - 1 + K_I dt)``, returned referred to mid-period (times
+    ``e^{-j w dt / 2}``) like the measurement of :func:`frequency_response`. It tends to (9) as ``dt -> 0``.
+    """
+    w = np.asarray(omega, dtype=float)
+    h = dt / substeps
+    average = np.mean([np.exp(1j * w * s * h) for s in range(substeps)], axis=0)
+    return K_I * dt * average / (np.exp(1j * w * dt) - 1 + K_I * dt) * np.exp(-1j * w * dt / 2)
 
 
 def frequency_response(K_I: float, omegas: list[float], periods: int = 4) -> list[FrequencyPoint]:
@@ -72,14 +88,19 @@ def frequency_response(K_I: float, omegas: list[float], periods: int = 4) -> lis
             disturbance=Disturbance(wrench=lambda t, w=omega: np.array([np.sin(w * t), 0.0, 0.0])),
         )
         traj = sim.run(duration)
-        # the torque of tick k acts over [t_k, t_k + dt): compare it with the disturbance at mid-interval
-        t = traj.t + 0.5 * traj.dt
         keep = traj.t >= settle
-        basis = np.column_stack([np.sin(omega * t[keep]), np.cos(omega * t[keep])])
+        basis = np.column_stack([np.sin(omega * traj.t[keep]), np.cos(omega * traj.t[keep])])
         (a, b), *_ = np.linalg.lstsq(basis, traj.tau[keep, 0], rcond=None)
-        # f = a sin + b cos = Im(H e^{j w t}) with H = a + j b; f = -Q f_w  ->  Q = -(a + j b)
+        # f[k] = a sin + b cos = Im(H e^{j w t_k}), H = a + j b, against f_w(t_k) = Im(e^{j w t_k});
+        # the torque of tick k is held over [t_k, t_k + dt): refer it to mid-period, then f = -Q f_w
+        measured = -(a + 1j * b) * np.exp(-1j * omega * traj.dt / 2)
         points.append(
-            FrequencyPoint(omega=float(omega), measured=complex(-a, -b), predicted=complex(q_filter(omega, K_I)))
+            FrequencyPoint(
+                omega=float(omega),
+                measured=complex(measured),
+                predicted=complex(q_filter(omega, K_I)),
+                predicted_sampled=complex(q_filter_sampled(omega, K_I, traj.dt, sim.substeps)),
+            )
         )
     return points
 
@@ -93,12 +114,14 @@ class StepRejection:
         step: The disturbance [N], toward the wall.
         peak_deviation: Largest ``|f_ext . n - f_des . n|`` after the step [N].
         recovery_time: Time after the step until the normal force stays within 2 % of the desired one [s].
+        predicted_recovery: ``ln(step / (0.02 |f_des|)) / K_I``: the error decaying as ``exp(-K_I t)`` [s].
     """
 
     K_I: float
     step: float
     peak_deviation: float
     recovery_time: float
+    predicted_recovery: float
 
 
 def step_rejection(K_I: float, step: float = 2.0, t_step: float = 2.5, duration: float = 3.5) -> StepRejection:
@@ -117,4 +140,10 @@ def step_rejection(K_I: float, step: float = 2.0, t_step: float = 2.5, duration:
     dev = np.abs(fn - fd)
     outside = np.nonzero(after & (dev > SETTLING_BAND * fd))[0]
     recovered = traj.t[outside[-1] + 1] - t_step if outside.size else 0.0
-    return StepRejection(K_I=K_I, step=step, peak_deviation=float(dev[after].max()), recovery_time=float(recovered))
+    return StepRejection(
+        K_I=K_I,
+        step=step,
+        peak_deviation=float(dev[after].max()),
+        recovery_time=float(recovered),
+        predicted_recovery=float(np.log(step / (SETTLING_BAND * fd)) / K_I),
+    )

@@ -37,6 +37,7 @@ class SweepPoint:
         K_I: The gain [1/s].
         final_force_error: Mean normal force error over the last 10 % of the run [N].
         settling_time: When the normal force entered the 2 % band for good [s] (``None``: never).
+        contact_losses: How often the tool left the surface after the first impact (chatter shows here).
         diverged: Whether the run diverged.
     """
 
@@ -44,6 +45,7 @@ class SweepPoint:
     K_I: float
     final_force_error: float
     settling_time: float | None
+    contact_losses: int
     diverged: bool
 
 
@@ -61,5 +63,7 @@ def ki_sweep(mismatch: str, gains: list[float], duration: float = 2.0) -> list[S
         except SimulationDivergedError as err:
             traj, diverged = err.trajectory, True
         s = summarize(traj)
-        points.append(SweepPoint(mismatch, float(K_I), s.final_force_error, s.settling_time, diverged))
+        points.append(
+            SweepPoint(mismatch, float(K_I), s.final_force_error, s.settling_time, s.contact_losses, diverged)
+        )
     return points
