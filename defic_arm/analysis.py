@@ -171,23 +171,6 @@ def null_space_drift(robot: Robot, traj: Trajectory, after: float = 0.0) -> floa
     return total
 
 
-def summary_table(summaries: dict[str, Summary], keys: tuple[str, ...] | None = None) -> str:
-    """Several summaries side by side, one row per metric, one column per run (a plain-text table)."""
-    names = list(summaries)
-    rows = keys or tuple(k for k in Summary.__dataclass_fields__ if k not in ("controller", "robot"))
-    width = max(len(k) for k in rows)
-    cols = [max(12, len(n)) for n in names]
-    lines = [" " * width + "  " + "  ".join(f"{n:>{c}}" for n, c in zip(names, cols, strict=True))]
-    for key in rows:
-        cells = []
-        for n, c in zip(names, cols, strict=True):
-            value = getattr(summaries[n], key)
-            text = "-" if value is None else f"{value:.4g}" if isinstance(value, float) else str(value)
-            cells.append(f"{text:>{c}}")
-        lines.append(f"{key:<{width}}  " + "  ".join(cells))
-    return "\n".join(lines)
-
-
 @dataclass(frozen=True)
 class ResidualPhases:
     """RMS of the residual of (17) (norm over joints) [N m] in the phases of a pressing run, and the force error.

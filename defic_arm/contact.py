@@ -45,7 +45,6 @@ MIN_RESTITUTION = math.exp(-2.0)
 MAX_OMEGA_DT = 0.1
 
 
-
 def restitution(zeta: float) -> float:
     """Coefficient of restitution of the clamped spring-damper of damping ratio ``0 <= zeta < 1``."""
     if zeta <= 0.0:
@@ -109,7 +108,7 @@ class CompliantContact:
         object.__setattr__(self, "friction", positive("friction coefficient", self.friction, allow_zero=True))
         object.__setattr__(self, "radius", positive("tip radius", self.radius, allow_zero=True))
         object.__setattr__(self, "slip_velocity", positive("slip velocity", self.slip_velocity))
-        object.__setattr__(self, "zeta", damping_ratio(float(self.restitution)))
+        object.__setattr__(self, "zeta", damping_ratio(positive("restitution", self.restitution)))
         # the tip touches when n . p < radius + n . p0
         object.__setattr__(self, "_reach", self.radius + float(self.plane.normal @ self.plane.point))
         object.__setattr__(self, "_normal_floats", tuple(self.plane.normal.tolist()))
@@ -122,7 +121,9 @@ class CompliantContact:
         """Largest physics step [s] accepted for this stiffness: ``MAX_OMEGA_DT * sqrt(m / k)``."""
         return MAX_OMEGA_DT * math.sqrt(apparent_mass / self.stiffness)
 
-    def wrench(self, p: np.ndarray, pdot: np.ndarray, damping: float) -> np.ndarray | None:
+    def wrench(
+        self, p: np.ndarray, pdot: np.ndarray, damping: float, omega: np.ndarray | None = None
+    ) -> np.ndarray | None:
         """Wrench (6,) that the plane exerts on the robot, about the frame origin, world-aligned; ``None`` if apart.
 
         An inner-loop function: a handful of NumPy calls, no validation.
@@ -131,6 +132,8 @@ class CompliantContact:
             p: Position (3,) [m] of the contact frame's origin (the sphere's centre).
             pdot: Its velocity (3,) [m/s].
             damping: Normal damping [N s/m], from :meth:`damping`.
+            omega: The frame's angular velocity (3,) [rad/s]; with a sphere and friction, the slip is that of
+                its lowest point, ``pdot + omega x (-r n)`` (a rolling sphere does not slip).
         """
         nx, ny, nz = self._normal_floats
         px, py, pz = p.tolist()  # plain floats: cheaper than NumPy calls on 3-vectors
@@ -143,6 +146,9 @@ class CompliantContact:
         if fn <= 0.0:
             return None
         a, b = fn, 0.0  # force = a n - b pdot
+        if self.friction > 0.0 and omega is not None:
+            vx, vy, vz = (pdot + np.cross(omega, -self.radius * self.plane.normal)).tolist()
+            vn = nx * vx + ny * vy + nz * vz  # the rim's normal velocity equals the centre's: omega x n is tangent
         if self.friction > 0.0:
             # f_t = -mu fn v_t / sqrt(|v_t|^2 + v_eps^2), with v_t = pdot - vn n
             b = self.friction * fn / math.sqrt(vx * vx + vy * vy + vz * vz - vn * vn + self.slip_velocity**2)

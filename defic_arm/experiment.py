@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -21,7 +22,7 @@ from defic_arm.sensor import SensorSpec
 from defic_arm.simulator import Disturbance, Simulator
 from defic_arm.target import ForceTarget
 from defic_arm.trajectory import Trajectory
-from defic_arm.validation import positive
+from defic_arm.validation import broadcast_vector, flag, integer, positive, unit_vector
 
 
 @dataclass(frozen=True)
@@ -62,13 +63,14 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
     plant = Robot.load(scenario.robot_spec, frame=robot_cfg["frame"], locked_joints=robot_cfg["locked_joints"])
     surface = scenario.section("surface")
     if surface["normal"] is not None:  # a plane given by point and normal: the tool must push against it
-        direction = -as_array("surface.normal", surface["normal"])
+        direction = -unit_vector("surface.normal", surface["normal"])
     elif surface["direction"] == "auto":
         direction = None
     else:
-        direction = as_array("surface.direction", surface["direction"])
+        direction = unit_vector("surface.direction", surface["direction"])
     given_q0 = None if robot_cfg["q0"] == "auto" else plant.check_configuration(robot_cfg["q0"], "robot.q0")
-    posture = choose_posture(plant, direction, given_q0) if surface["enabled"] else None
+    enabled = flag("surface.enabled", surface["enabled"])
+    posture = choose_posture(plant, direction, given_q0) if enabled else None
     q0 = posture.q if posture is not None else (plant.q_ref if given_q0 is None else given_q0)
     sim_cfg = scenario.section("simulation")
     duration = positive("simulation.duration", sim_cfg["duration"])
@@ -76,11 +78,10 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
 
     contact = _contact(scenario, plant, q0, None if posture is None else posture.direction)
     target = _target(scenario, plant, contact)
-    nominal = plant.scaled(float(scenario.section("nominal")["mass_scale"]))  # before the payload: unmodelled
-    if float(robot_cfg["payload_mass"]) > 0.0:
-        plant = plant.with_payload(
-            float(robot_cfg["payload_mass"]), as_array("robot.payload_com", robot_cfg["payload_com"])
-        )
+    nominal = plant.scaled(positive("nominal.mass_scale", scenario.section("nominal")["mass_scale"]))
+    payload = positive("robot.payload_mass", robot_cfg["payload_mass"], allow_zero=True)
+    if payload > 0.0:  # carried by the plant only: the nominal model was copied before
+        plant = plant.with_payload(payload, as_array("robot.payload_com", robot_cfg["payload_com"]))
     name, gains = controller_gains(scenario)
     name = controller or name
     # [controller] may hold the gains of several laws (so that --controller can switch): pass each its own.
@@ -96,11 +97,11 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
         cutoff_hz=sensor_cfg["cutoff_hz"],
         delay=sensor_cfg["delay"],
         rate_hz=sensor_cfg["rate_hz"],
-        seed=int(sensor_cfg["seed"]),
+        seed=integer("sensor.seed", sensor_cfg["seed"]),
         tool_mass=sensor_cfg["tool_mass"],
         tool_com=tuple(as_array("sensor.tool_com", sensor_cfg["tool_com"]).tolist()),
         gravity=tuple(as_array("sensor.gravity", sensor_cfg["gravity"]).tolist()),
-        compensate_tool=bool(sensor_cfg["compensate_tool"]),
+        compensate_tool=flag("sensor.compensate_tool", sensor_cfg["compensate_tool"]),
         tool_mass_estimate=sensor_cfg["tool_mass_estimate"],
         tool_com_estimate=None
         if sensor_cfg["tool_com_estimate"] is None
@@ -111,8 +112,9 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
         wrench=dist_cfg["wrench"], torque=dist_cfg["torque"], viscous=dist_cfg["viscous"], coulomb=dist_cfg["coulomb"]
     )
     physics_dt = sim_cfg["physics_dt"]
+    friction = (dist_cfg["viscous"], dist_cfg["coulomb"])
     if physics_dt == "auto":
-        physics_dt = _auto_physics_dt(plant, q0, contact, control_dt)
+        physics_dt = _auto_physics_dt(plant, q0, contact, control_dt, friction)
     simulator = Simulator(
         plant,
         law,
@@ -121,25 +123,32 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
         sensor=sensor,
         disturbance=disturbance,
         torque_limit=torque_limit,
-        anti_windup=bool(sim_cfg["anti_windup"]),
+        anti_windup=flag("simulation.anti_windup", sim_cfg["anti_windup"]),
         max_speed=sim_cfg["max_speed"],
     )
     simulator.prepare(q0)  # the physics step against the contact stiffness, before any run
     return Experiment(scenario, plant, law, simulator, q0, duration)
 
 
-def _auto_physics_dt(plant: Robot, q0: np.ndarray, contact: CompliantContact | None, control_dt: float) -> float:
-    """The largest ``control_dt / n``, ``n >= 5``, within the contact's step bound."""
-    substeps = 5
+def _auto_physics_dt(
+    plant: Robot, q0: np.ndarray, contact: CompliantContact | None, control_dt: float, friction: tuple[Any, Any]
+) -> float:
+    """The largest ``control_dt / n``, ``n >= 5``, within the contact's and the joint friction's step bounds."""
+    h_max = control_dt / 5
     if contact is not None:
-        h_max = contact.max_physics_dt(plant.apparent_mass(q0, contact.plane.normal))
-        substeps = max(substeps, math.ceil(control_dt / h_max * (1 - 1e-12)))
-    return control_dt / substeps
+        h_max = min(h_max, contact.max_physics_dt(plant.apparent_mass(q0, contact.plane.normal)))
+    viscous, coulomb = (
+        broadcast_vector(f"disturbance.{n}", f, plant.nv) for n, f in zip(("viscous", "coulomb"), friction, strict=True)
+    )
+    slope = viscous + coulomb / Disturbance.slip_velocity  # the Coulomb term's slope near rest (see Simulator)
+    if np.any(slope > 0):
+        h_max = min(h_max, float(np.min(np.diag(plant.mass_matrix(q0)) / np.maximum(slope, 1e-300))))
+    return control_dt / math.ceil(control_dt / h_max * (1 - 1e-12))
 
 
 def _contact(scenario: Scenario, plant: Robot, q0: np.ndarray, direction: np.ndarray | None) -> CompliantContact | None:
     cfg = scenario.section("surface")
-    if not cfg["enabled"]:
+    if not flag("surface.enabled", cfg["enabled"]):
         return None
     if cfg["point"] is not None or cfg["normal"] is not None:
         if cfg["point"] is None or cfg["normal"] is None:
@@ -151,7 +160,7 @@ def _contact(scenario: Scenario, plant: Robot, q0: np.ndarray, direction: np.nda
         if norm < 1e-12:
             raise ConfigError(f"surface.direction must be a non-zero 3-vector, got {cfg['direction']!r}")
         direction = direction / norm
-        radius = float(cfg["radius"])
+        radius = positive("surface.radius", cfg["radius"], allow_zero=True)
         plane = Plane(point=plant.frame_position(q0) + (gap + radius) * direction, normal=-direction)
     contact = CompliantContact(
         plane,

@@ -65,7 +65,7 @@ def _candidates(robot: Robot, n: int) -> list[np.ndarray]:
     rng = np.random.default_rng(_SEED)
     out = []
     for _ in range(n):
-        # pin.randomConfiguration draws from its own generator: draw the tangent vector here, seeded
+        # pin.randomConfiguration draws from Pinocchio's own generator: draw the coordinates here, seeded
         u = rng.uniform(size=model.nq)
         q = lo + u * (hi - lo)
         out.append(pin.normalize(model, q))

@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from defic_arm.errors import RobotLoadError, UnknownFrameError, UnknownRobotError, suggest
+from defic_arm.errors import ConfigError, RobotLoadError, UnknownFrameError, UnknownRobotError, suggest
+from defic_arm.validation import finite_vector, positive
 
 #: Joints whose name matches this pattern are locked by ``locked_joints="auto"`` (grippers and fingers).
 AUTO_LOCK_PATTERN = re.compile(r"finger|gripper|jaw", re.IGNORECASE)
@@ -62,8 +63,17 @@ def crba_fills_both_triangles() -> bool:
     """
     model = pin.buildSampleModelManipulator()
     data = model.createData()
-    M = pin.crba(model, data, pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq)))
+    q = np.linspace(-1.0, 1.0, model.nq)  # a fixed, generic configuration: no draw from Pinocchio's RNG
+    M = pin.crba(model, data, q)
     return bool(np.array_equal(M, M.T))
+
+
+_PRISMATIC = frozenset({"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"})
+
+
+def is_prismatic(joint: pin.JointModel) -> bool:
+    """Whether a joint is a prismatic one (planar joints, also named ``JointModelP...``, are not)."""
+    return joint.shortname() in _PRISMATIC
 
 
 def example_robot_names() -> list[str]:
@@ -250,6 +260,12 @@ class Robot:
             RobotLoadError: Missing or malformed URDF, or nothing left to actuate.
             UnknownFrameError: Unknown frame or joint (the valid ones are listed).
         """
+        if frame is not None and not isinstance(frame, str):
+            raise ConfigError(f"frame must be a frame name, got {frame!r}")
+        if not isinstance(locked_joints, str) and not (
+            isinstance(locked_joints, (list, tuple)) and all(isinstance(n, str) for n in locked_joints)
+        ):
+            raise ConfigError(f'locked_joints must be "auto" or a list of joint names, got {locked_joints!r}')
         source = resolve_source(name_or_urdf)
         full = _build_full_model(source)
         q_full = _reference_configuration(full, source)
@@ -285,10 +301,7 @@ class Robot:
 
     def scaled(self, mass_scale: float) -> Robot:
         """Return a copy whose every link mass and rotational inertia is multiplied by ``mass_scale``."""
-        if not (np.isfinite(mass_scale) and mass_scale > 0):
-            from defic_arm.errors import ConfigError
-
-            raise ConfigError(f"mass_scale must be finite and > 0, got {mass_scale!r}")
+        mass_scale = positive("mass_scale", mass_scale)
         other = self.copy()
         for i in range(1, other.model.njoints):
             inertia = other.model.inertias[i]
@@ -304,11 +317,7 @@ class Robot:
         The mass is added to the body of the contact frame's parent joint; its rotational inertia about its own
         centre is zero (a point payload).
         """
-        from defic_arm.errors import ConfigError
-        from defic_arm.validation import finite_vector
-
-        if not (np.isfinite(mass) and mass >= 0):
-            raise ConfigError(f"payload mass must be finite and >= 0, got {mass!r}")
+        mass = positive("payload mass", mass, allow_zero=True)
         com = np.zeros(3) if com is None else finite_vector("payload com", com, 3)
         other = self.copy()
         frame = other.model.frames[other.frame_id]
@@ -373,14 +382,10 @@ class Robot:
 
     def check_configuration(self, q: np.ndarray, name: str = "q") -> np.ndarray:
         """Return ``q`` as a float array (nq,) after checking size and finiteness."""
-        from defic_arm.validation import finite_vector
-
         return finite_vector(name, q, self.nq)
 
     def check_velocity(self, v: np.ndarray, name: str = "v") -> np.ndarray:
         """Return ``v`` as a float array (nv,) after checking size and finiteness."""
-        from defic_arm.validation import finite_vector
-
         return finite_vector(name, v, self.nv)
 
     # ------------------------------------------------------------------ dynamics terms
@@ -430,7 +435,7 @@ class Robot:
         Minv = np.linalg.inv(self.mass_matrix(q))
         inv_mass = float(direction @ J @ Minv @ J.T @ direction)
         if inv_mass <= 1e-12:
-            raise RobotLoadError(
+            raise ConfigError(
                 f"no joint moves frame {self.frame_name!r} along {np.round(direction, 3).tolist()} "
                 "at this configuration (singular direction)"
             )
@@ -453,7 +458,7 @@ class Robot:
         radius += sum(float(np.linalg.norm(self.model.jointPlacements[j].translation)) for j in chain[:-1])
         for j in chain:  # a prismatic joint adds its travel
             joint = self.model.joints[j]
-            if joint.shortname().startswith("JointModelP"):
+            if is_prismatic(joint):
                 lo = self.model.lowerPositionLimit[joint.idx_q]
                 hi = self.model.upperPositionLimit[joint.idx_q]
                 radius += float(max(abs(lo), abs(hi)))

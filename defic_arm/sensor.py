@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from defic_arm.errors import ConfigError
-from defic_arm.validation import finite_vector, positive
+from defic_arm.validation import broadcast_vector, finite_vector, positive
 
 #: Standard gravity in world axes [m/s^2], +z up.
 GRAVITY = (0.0, 0.0, -9.81)
@@ -122,8 +122,7 @@ class ForceSensor:
     def __init__(self, spec: SensorSpec, dt: float) -> None:
         self.spec = spec
         self.dt = positive("control dt", dt)
-        std = np.broadcast_to(np.asarray(spec.noise_std, dtype=float), (6,))
-        self._std = finite_vector("sensor noise_std", std, 6)
+        self._std = broadcast_vector("sensor noise_std", spec.noise_std, 6)
         if np.any(self._std < 0):
             raise ConfigError(f"sensor noise_std must be >= 0, got {self._std.tolist()!r}")
         self._bias = finite_vector("sensor bias", spec.bias, 6)
@@ -149,7 +148,10 @@ class ForceSensor:
         self.reset()
 
     def reset(self) -> None:
-        """Forget the past: delay line refilled at the next tick, filter and hold at zero, noise re-seeded."""
+        """Forget the past: delay line refilled at the next tick, hold at zero, noise re-seeded.
+
+        The filter restarts from the first reading.
+        """
         self._rng = np.random.default_rng(self.spec.seed)
         self._line: deque[np.ndarray] | None = None  # filled at the first tick, with the tool's weight then
         self._held = np.zeros(6)

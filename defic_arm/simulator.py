@@ -8,7 +8,8 @@ configuration manifold,
            \\qquad q_{k+1} = q_k \\oplus h\\,\\dot q_{k+1},
 
 where :math:`\\oplus` is ``pin.integrate`` (``q + h v`` when the configuration space is a vector space,
-``nq == nv``). ``f_ext`` is the contact wrench (:mod:`defic_arm.contact`, signs in :mod:`defic_arm.conventions`);
+``nq == nv``), and the plant's torque also carries the joint friction of :class:`Disturbance`.
+``f_ext`` is the contact wrench (:mod:`defic_arm.contact`, signs in :mod:`defic_arm.conventions`);
 the disturbances ``f_w`` (a wrench at the contact frame) and ``tau_w`` (joint torques) act on the plant only
 and are never measured. The plant's gravity is Pinocchio's ``model.gravity``.
 """
@@ -28,7 +29,7 @@ from defic_arm.errors import ConfigError, SimulationDivergedError
 from defic_arm.robot import WORLD_ALIGNED, Robot
 from defic_arm.sensor import ForceSensor, SensorSpec
 from defic_arm.trajectory import Trajectory
-from defic_arm.validation import finite_vector, positive
+from defic_arm.validation import broadcast_vector, finite_vector, positive
 
 TimeFunction = Callable[[float], np.ndarray]
 
@@ -87,7 +88,8 @@ class Simulator:
             none) or an (nv,) array [N m]: the controller's output is clipped to ``[-limit, limit]``
             (:meth:`Controller.set_torque_limit`, with or without ``anti_windup``).
         anti_windup: Back-calculation of the force integral at the limit (default on).
-        max_speed: A joint speed [rad/s or m/s] above which the run counts as diverged.
+        max_speed: A bound on the joint velocity's norm ``|qd|`` [rad/s or m/s]; above it the run counts as
+            diverged.
 
     Raises:
         ConfigError: Any invalid setting, before any work is done.
@@ -130,7 +132,7 @@ class Simulator:
         self.torque_limit = self._limits(torque_limit)
         if self.torque_limit is not None and np.all(np.isinf(self.torque_limit)):
             self.torque_limit = None  # a URDF without limits
-        controller.set_torque_limit(self.torque_limit, anti_windup=anti_windup)
+        self.anti_windup = bool(anti_windup)
         self.max_speed = positive("max_speed", max_speed)
         self.contact_damping = 0.0
         self.apparent_mass = float("nan")
@@ -138,8 +140,7 @@ class Simulator:
     def _friction(self, disturbance: Disturbance) -> tuple[np.ndarray | None, np.ndarray | None]:
         out = []
         for name in ("viscous", "coulomb"):
-            value = np.broadcast_to(np.asarray(getattr(disturbance, name), dtype=float), (self.plant.nv,))
-            value = finite_vector(f"joint friction {name}", value, self.plant.nv)
+            value = broadcast_vector(f"joint friction {name}", getattr(disturbance, name), self.plant.nv)
             if np.any(value < 0):
                 raise ConfigError(f"joint friction {name} must be >= 0, got {value.tolist()!r}")
             out.append(value if np.any(value > 0) else None)
@@ -210,6 +211,7 @@ class Simulator:
         v = plant.check_velocity(np.zeros(plant.nv) if v0 is None else v0, "v0").copy()
         self.prepare(q)
         n_steps = round(duration / self.control_dt) + 1
+        ctrl.set_torque_limit(self.torque_limit, anti_windup=self.anti_windup)  # this simulator's, at every run
         ctrl.reset(q, v)
         self.sensor.reset()
         live_states = ctrl.state_views()
@@ -260,11 +262,11 @@ class Simulator:
             if not v @ v < max_speed2:  # also catches NaN
                 if bar is not None:
                     bar.close()
-                speed = float(np.abs(v).max())
+                speed = float(np.sqrt(v @ v))
                 what = "non-finite" if not np.isfinite(speed) else f"{speed:.3g} (> max_speed {self.max_speed:g})"
                 raise SimulationDivergedError(
                     f"simulation diverged between t={t:.4f} s and t={t + dt:.4f} s (control step {k}): "
-                    f"joint speed {what}; the partial trajectory ({k + 1} samples) is on this error's .trajectory",
+                    f"joint speed |qd| {what}; the partial trajectory ({k + 1} samples) is on this error's .trajectory",
                     time=t,
                     step=k,
                     trajectory=log.trajectory(k + 1, self, meta),
@@ -292,8 +294,10 @@ def _contact_state(
         J = J.reshape(6, 1)  # eigenpy returns (6,) when nv == 1
     p = pin.updateFramePlacement(model, data, fid).translation  # data.oMf[fid] holds the frame's pose
     pdot = J[:3] @ v
-    w = None if contact is None else contact.wrench(p, pdot, damping)
-    return J, p, pdot, w
+    if contact is None:
+        return J, p, pdot, None
+    omega = J[3:] @ v if contact.radius > 0.0 and contact.friction > 0.0 else None  # slip at the sphere's rim
+    return J, p, pdot, contact.wrench(p, pdot, damping, omega)
 
 
 class _Log:

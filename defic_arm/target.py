@@ -1,7 +1,7 @@
 """The desired force: a world-aligned force (3,) or wrench (6,) at the contact frame, or joint torques (nv,).
 
-The value is what ``f_ext`` should reach (:mod:`defic_arm.conventions`); its joint-space image is
-``tau_des = J(q)^T f_des``.
+The value is what ``f_ext`` should reach (:mod:`defic_arm.conventions`); its joint-space image,
+``tau_des = J(q)^T f_des``, is computed by the laws (:class:`~defic_arm.controllers.base.Controller`).
 """
 
 from __future__ import annotations
@@ -42,7 +42,10 @@ class ForceTarget:
     @classmethod
     def from_value(cls, value: np.ndarray | list[float], nv: int) -> ForceTarget:
         """Infer the kind from the size: 3 is a force, 6 a wrench, ``nv`` joint torques (6 = nv is a wrench)."""
-        arr = np.asarray(value, dtype=float)
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise ConfigError(f"desired force must be numbers, got {value!r}") from err
         if arr.ndim != 1:
             raise ConfigError(
                 f"desired force must have 3 (force), 6 (wrench) or nv={nv} (joint torques) entries in a flat "
@@ -73,11 +76,3 @@ class ForceTarget:
         elif self.kind == "wrench":
             out[:] = self.value
         return out
-
-    def joint_torque(self, J: np.ndarray) -> np.ndarray:
-        """``tau_des = J^T f_des`` (nv,) for the contact Jacobian ``J`` (6, nv)."""
-        if self.kind == "force":
-            return J[:3].T @ self.value
-        if self.kind == "wrench":
-            return J.T @ self.value
-        return self.value

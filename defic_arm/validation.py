@@ -42,6 +42,17 @@ def finite_vector(name: str, value: Any, size: int | tuple[int, ...]) -> np.ndar
     return arr
 
 
+def broadcast_vector(name: str, value: Any, size: int) -> np.ndarray:
+    """A scalar or a vector of ``size`` numbers as a float array (size,), all finite."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"{name} must be a number or {size} numbers, got {value!r}") from err
+    if arr.ndim == 0:
+        arr = np.full(size, float(arr))
+    return finite_vector(name, arr, size)
+
+
 def unit_vector(name: str, value: Any) -> np.ndarray:
     """Return ``value`` (3,) normalised to unit length; a zero vector is refused."""
     arr = finite_vector(name, value, 3)
@@ -49,6 +60,20 @@ def unit_vector(name: str, value: Any) -> np.ndarray:
     if norm < 1e-12:
         raise ConfigError(f"{name} must be a non-zero 3-vector, got {arr.tolist()!r}")
     return arr / norm
+
+
+def flag(name: str, value: Any) -> bool:
+    """Return ``value`` if it is a boolean (``true``/``false`` in TOML); a string like ``"no"`` is refused."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ConfigError(f"{name} must be true or false, got {value!r}")
+    return bool(value)
+
+
+def integer(name: str, value: Any) -> int:
+    """Return ``value`` if it is a whole number."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ConfigError(f"{name} must be a whole number, got {value!r}")
+    return int(value)
 
 
 def choice(name: str, value: Any, valid: tuple[str, ...]) -> str:

@@ -40,6 +40,7 @@ def rail() -> Robot:
     return rail_experiment().plant
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture
 def rng() -> np.random.Generator:
+    """A fresh seeded generator per test: its numbers do not depend on which tests ran before."""
     return np.random.default_rng(20261213)

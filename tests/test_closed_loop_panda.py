@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import panda_experiment
 
-from defic_arm.analysis import closed_loop_residual, summarize, workless_torque
+from defic_arm.analysis import closed_loop_residual, summarize, workless_torques
 
 K_I = 50.0  # panda_wall.toml
 FREE_FLIGHT = [
@@ -21,7 +21,7 @@ def _residuals(momentum: str, control_dt: float = 1e-3):
     ex = panda_experiment([*FREE_FLIGHT, f'controller.momentum="{momentum}"', f"simulation.control_dt={control_dt}"])
     traj = ex.run()
     r = closed_loop_residual(ex.plant, traj)
-    w = np.array([workless_torque(ex.plant, traj.q[k], traj.v[k]) for k in range(len(traj) - 1)])
+    w = workless_torques(ex.plant, traj)
     return traj, r, w
 
 

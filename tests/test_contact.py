@@ -87,10 +87,19 @@ def test_spring_force_is_stiffness_times_penetration_at_rest():
 
 
 def test_sphere_contact_acts_at_the_lowest_point():
-    c = _contact(radius=0.01)
-    w = c.wrench(np.array([0, 0, 0.009]), np.zeros(3), 0.0)  # 1 mm penetration
+    """The wrench about the centre is the contact force applied at the lowest point, (-r n) x F."""
+    c = _contact(radius=0.01, friction=0.5)
+    w = c.wrench(np.array([0, 0, 0.009]), np.array([0.1, 0.0, 0.0]), 0.0, omega=np.zeros(3))  # 1 mm deep, sliding
     assert w[2] == pytest.approx(10.0)
-    np.testing.assert_allclose(w[3:], 0.0, atol=1e-12)  # force through the centre: no torque about it
+    np.testing.assert_allclose(w[3:], np.cross([0, 0, -0.01], w[:3]), atol=1e-12)
+    assert abs(w[4]) > 0.04  # friction 5 N at a 1 cm lever
+
+
+def test_a_rolling_sphere_does_not_slip():
+    """Rim velocity pdot + omega x (-r n) = 0: no friction force, whatever the centre's speed."""
+    c = _contact(radius=0.01, friction=0.5)
+    w = c.wrench(np.array([0, 0, 0.009]), np.array([0.1, 0.0, 0.0]), 0.0, omega=np.array([0.0, 10.0, 0.0]))
+    np.testing.assert_allclose(w[:2], 0.0, atol=1e-9)
 
 
 def test_friction_opposes_slip_and_is_bounded_by_mu_fn():

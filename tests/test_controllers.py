@@ -111,21 +111,20 @@ def test_joint_and_task_space_active_damping_coincide_on_the_rail():
     np.testing.assert_allclose(task.v, joint.v, atol=2e-4)
 
 
-def test_paper_and_exact_momentum_are_the_same_law_on_one_dof():
-    paper = rail_experiment("defic", ['controller.momentum="paper"']).run()
-    exact = rail_experiment("defic", ['controller.momentum="exact"']).run()
-    np.testing.assert_array_equal(paper.tau, exact.tau)
-
-
-def test_defic_momentum_term_on_an_arm_is_m_qd_minus_the_integral(panda, rng):
-    """One tick by hand: tau = g - tau_des - K_I (z_F + M qd - z_h) with zero integrators."""
+@pytest.mark.parametrize("momentum", ["paper", "exact"])
+def test_defic_momentum_term_on_an_arm_is_m_qd_minus_the_integral(panda, rng, momentum):
+    """One tick by hand: tau = g - tau_des - K_I M qd, and the integral advances by dt h with
+    h = 1/2 Mdot qd = 1/2 (C + C^T) qd (paper) or C^T qd (exact)."""
     nominal = panda.copy()
     target = ForceTarget("force", [0.0, 0.0, 10.0])
-    ctrl = DEFIC(nominal, target, dt=1e-3, K_I=50.0, momentum="exact")
+    ctrl = DEFIC(nominal, target, dt=1e-3, K_I=50.0, momentum=momentum)
     q, v = panda.q_ref, rng.normal(size=panda.nv)
     ctrl.reset(q, v)
     tau = ctrl.torque(q, v, np.zeros(6))
     J = panda.frame_jacobian(q)
     expected = panda.gravity(q) - J[:3].T @ target.value - 50.0 * panda.mass_matrix(q) @ v
     np.testing.assert_allclose(tau, expected, atol=1e-10)
-    np.testing.assert_allclose(ctrl.states["z_momentum"], 1e-3 * panda.coriolis_matrix(q, v).T @ v, atol=1e-12)
+    C = panda.coriolis_matrix(q, v)
+    h = 0.5 * panda.mass_matrix_derivative(q, v) @ v if momentum == "paper" else C.T @ v
+    np.testing.assert_allclose(ctrl.states["z_momentum"], 1e-3 * h, atol=1e-12)
+    assert np.linalg.norm(0.5 * (C + C.T) @ v - C.T @ v) > 0.1  # the two forms really differ here

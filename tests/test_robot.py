@@ -6,18 +6,19 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from defic_arm.errors import RobotLoadError, UnknownFrameError, UnknownRobotError
+from defic_arm.errors import ConfigError, RobotLoadError, UnknownFrameError, UnknownRobotError
 from defic_arm.robot import Robot, default_contact_frame
 
 EPS = 1e-6
 
 
 def _states(robot: Robot, rng: np.random.Generator, n: int = 5):
+    """Seeded states: configurations drawn within the joint limits (at most +-pi), unit-normal velocities."""
     model = robot.model
-    lo = np.where(np.isfinite(model.lowerPositionLimit), model.lowerPositionLimit, -np.pi)
-    hi = np.where(np.isfinite(model.upperPositionLimit), model.upperPositionLimit, np.pi)
+    lo = np.maximum(np.where(np.isfinite(model.lowerPositionLimit), model.lowerPositionLimit, -np.pi), -np.pi)
+    hi = np.minimum(np.where(np.isfinite(model.upperPositionLimit), model.upperPositionLimit, np.pi), np.pi)
     for _ in range(n):
-        yield pin.randomConfiguration(model, np.maximum(lo, -np.pi), np.minimum(hi, np.pi)), rng.normal(size=robot.nv)
+        yield pin.normalize(model, rng.uniform(lo, hi)), rng.normal(size=robot.nv)
 
 
 @pytest.mark.parametrize("name", ["panda", "kinova"])
@@ -150,5 +151,5 @@ def test_unknown_locked_joint_lists_the_joints():
 
 def test_apparent_mass_of_the_rail_is_its_mass(rail):
     assert rail.apparent_mass(rail.q_ref, np.array([1.0, 0, 0])) == pytest.approx(5.0)
-    with pytest.raises(RobotLoadError, match="no joint moves frame 'sensor_tip'"):
+    with pytest.raises(ConfigError, match="no joint moves frame .sensor_tip."):
         rail.apparent_mass(rail.q_ref, np.array([0, 0, 1.0]))

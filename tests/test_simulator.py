@@ -77,10 +77,27 @@ def test_continuous_joints_stay_on_the_manifold(kinova):
             np.testing.assert_allclose(np.linalg.norm(pair, axis=1), 1.0, atol=1e-9)
 
 
-def test_torque_limit_from_the_urdf_clips_the_command():
+def test_a_given_torque_limit_clips_the_command():
     ex = rail_experiment("fic", ["simulation.torque_limit=[200.0]", "simulation.max_speed=1e3"])
     traj = ex.simulator.run(1.0)
     assert np.abs(traj.tau).max() == pytest.approx(200.0)
+
+
+def test_the_urdf_effort_limits_clip_the_command():
+    """Panda pressing 60 N: its wrist joints (12 N m in the URDF) saturate, and never exceed the limit."""
+    ex = panda_experiment(["task.force=60.0", 'simulation.torque_limit="urdf"', "simulation.duration=0.5"])
+    traj = ex.run()
+    limit = ex.plant.effort_limit
+    assert np.all(np.abs(traj.tau) <= limit + 1e-12)
+    assert np.any(np.isclose(np.abs(traj.tau), limit))
+
+
+def test_the_torque_limit_belongs_to_the_simulator_that_runs():
+    """Two simulators on one controller: each run uses its own limit."""
+    ex = rail_experiment("fic", ["simulation.max_speed=1e3"])
+    limited = Simulator(ex.plant, ex.controller, ex.simulator.contact, physics_dt=5e-5, torque_limit=np.array([50.0]))
+    assert np.abs(ex.simulator.run(0.3).tau).max() > 50.0
+    assert np.abs(limited.run(0.3).tau).max() == pytest.approx(50.0)
 
 
 def test_zero_infinite_and_huge_effort_limits_mean_no_limit():

@@ -27,6 +27,7 @@ from typing import Any, ClassVar
 import numpy as np
 import pinocchio as pin
 
+from defic_arm.errors import ConfigError
 from defic_arm.robot import WORLD_ALIGNED, Robot
 from defic_arm.target import ForceTarget
 from defic_arm.validation import positive
@@ -34,9 +35,10 @@ from defic_arm.validation import positive
 
 def gain_matrix(name: str, value: Any, n: int) -> np.ndarray | float:
     """A gain given as a scalar, a diagonal (n,) or a full (n, n) matrix, checked finite and non-negative."""
-    from defic_arm.errors import ConfigError
-
-    arr = np.array(value, dtype=float)
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"{name} must be a number, a vector or a matrix of numbers, got {value!r}") from err
     if arr.ndim == 0:
         return positive(name, float(arr), allow_zero=True)
     if not np.all(np.isfinite(arr)):
@@ -130,8 +132,6 @@ class Controller(ABC):
             return
         lim = np.array(limit, dtype=float).reshape(-1)
         if lim.size != self.robot.nv or np.any(~(lim > 0)):
-            from defic_arm.errors import ConfigError
-
             raise ConfigError(f"torque limit must hold {self.robot.nv} values > 0, got {lim.tolist()!r}")
         self._limit = lim
         self.anti_windup = bool(anti_windup) and self._integral_gain > 0

@@ -8,9 +8,9 @@ import numpy as np
 import pinocchio as pin
 
 from defic_arm.controllers.base import Controller
-from defic_arm.robot import Robot, crba_fills_both_triangles
+from defic_arm.robot import Robot, crba_fills_both_triangles, is_prismatic
 from defic_arm.target import ForceTarget
-from defic_arm.validation import choice, positive
+from defic_arm.validation import choice, flag, positive
 
 MomentumForm = Literal["paper", "exact"]
 MOMENTUM_FORMS: tuple[str, ...] = ("paper", "exact")
@@ -63,11 +63,7 @@ class DEFIC(Controller):
         super().__init__(robot, target, dt=dt, K_I=K_I)
         self.momentum = choice("momentum", momentum, MOMENTUM_FORMS)
         self.inertia = choice("inertia", inertia, INERTIA_MODELS)
-        if not isinstance(coriolis, bool):
-            from defic_arm.errors import ConfigError
-
-            raise ConfigError(f"coriolis must be true or false, got {coriolis!r}")
-        self.coriolis = coriolis
+        self.coriolis = flag("coriolis", coriolis)
         self._diagonal = self.inertia == "diagonal"
         self.gamma: float | None = None
         #: The gain that multiplies both integrals: ``K_I``, or ``K_I + 1/gamma^2`` with the auxiliary input.
@@ -77,7 +73,7 @@ class DEFIC(Controller):
         self._crba_full = crba_fills_both_triangles()
         self._half_dt = 0.5 * self.dt
         # On a model whose inertia cannot change (prismatic joints only), C = 0: skip computing it.
-        self._constant_inertia = all(j.shortname().startswith("JointModelP") for j in robot.model.joints[1:])
+        self._constant_inertia = all(is_prismatic(j) for j in robot.model.joints[1:])
         self._use_h = self.coriolis and not self._constant_inertia
 
     @property

@@ -20,7 +20,10 @@ DAMPING_SPACES: tuple[str, ...] = ("joint", "task")
 
 def task_damping(value: Any) -> np.ndarray:
     """Task-space damping (6, 6) from a scalar (translation only), a (3,) or (6,) diagonal, or a (6, 6) matrix."""
-    arr = np.array(value, dtype=float)
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"task-space b_hat must be numbers, got {value!r}") from err
     if arr.ndim == 0 or arr.shape == (3,):
         diag = np.zeros(6)
         diag[:3] = arr

@@ -8,13 +8,9 @@ from defic_arm.controllers.base import Controller
 
 
 class NoControl(Controller):
-    """Applies ``tau = 0``: no force law and no gravity compensation."""
+    """Applies ``tau = 0``: no force law and no gravity compensation (``tau_ref = g_hat``)."""
 
     name = "none"
 
-    def torque(self, q: np.ndarray, v: np.ndarray, wrench_contact_world: np.ndarray) -> np.ndarray:
-        """Zero torque (nv,)."""
-        return np.zeros(self.robot.nv)
-
     def _reference(self, q: np.ndarray, v: np.ndarray, J: np.ndarray, tau_des: np.ndarray) -> np.ndarray:
-        return np.zeros(self.robot.nv)  # pragma: no cover - torque() is overridden
+        return self.robot.data.g.copy()  # computeGeneralizedGravity just filled it: tau = g - g = 0

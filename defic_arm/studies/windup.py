@@ -5,7 +5,7 @@ second an unmeasured 10 N pull away from the wall holds the cart (the actuator, 
 it); then it lets go. Without anti-windup the force integral keeps integrating ``f_des`` while the cart is
 held (``z_F`` reaches about ``-5 N s``), and after the release the saturated actuator drives the cart at
 twice the nominal acceleration until that integral unwinds: the approach overshoots the designed terminal
-velocity ``|f_des| / b_hat = 0.2 m/s`` by about half, and the impact is harder. With back-calculation
+velocity ``|f_des| / b_hat = 0.2 m/s``, reaching 0.71 m/s, and the impact is harder. With back-calculation
 (:meth:`defic_arm.controllers.base.Controller.set_torque_limit`) the state stays consistent with the applied
 torque, and the cart approaches at the designed speed.
 """
