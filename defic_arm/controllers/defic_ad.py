@@ -145,7 +145,10 @@ class DEFICActiveDamping(DEFIC):
         else:
             Bv = online = J.T @ (self._B_x @ (J @ v))
         if self._D_null is not None:
-            N = null_space_projector(self.robot.data.M, J)
+            M = self.robot.data.M  # crba's, computed by _momentum at this q
+            if not self._crba_full:
+                M = np.triu(M) + np.triu(M, 1).T
+            N = null_space_projector(np.diag(np.diag(M)) if self._diagonal else M, J)  # the law's own inertia model
             Bv_null = N.T @ (self._D_null @ (N @ v))
             Bv = Bv + Bv_null
             online = Bv_null if online is None else online + Bv_null
