@@ -27,7 +27,8 @@ from defic_arm.simulator import Simulator
 from defic_arm.target import ForceTarget
 from defic_arm.trajectory import Trajectory
 from defic_arm.viz import build_animation, export_html, show
-from defic_arm.viz.meshcat_view import ARROW_HEAD_LENGTH, frame_samples, stop_server
+from defic_arm.viz.animation import ARROW_HEAD_LENGTH, frame_samples
+from defic_arm.viz.live import stop_server
 
 #: URLs that a page may contain without needing the network: XML namespace names, never fetched.
 NAMESPACE_URLS = {"http://www.w3.org/1999/xhtml", "http://www.collada.org/2005/11/COLLADASchema"}

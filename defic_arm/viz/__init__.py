@@ -1,12 +1,24 @@
-"""Viewers of a run: the 3-D meshcat replay (:mod:`defic_arm.viz.meshcat_view`).
+"""Viewers of a run: matplotlib plots (:mod:`~defic_arm.viz.plots`) and the 3-D meshcat replay.
+
+The replay, as a live viewer or as one self-contained HTML page, is built from:
+
+=====================================  ==========================================================
+:mod:`~defic_arm.viz.scene`            the drawing: meshes, surface, tool path, arrows, camera
+:mod:`~defic_arm.viz.animation`        the frames and their keyframes (:func:`build_animation`)
+:mod:`~defic_arm.viz.recorder`         a meshcat window that records the scene instead of serving it
+:mod:`~defic_arm.viz.export`           the HTML page (:func:`export_html`)
+:mod:`~defic_arm.viz.live`             the live viewer (:func:`show`)
+=====================================  ==========================================================
 
 Importing this package starts nothing: a meshcat server is started only by :func:`show`.
 """
 
-from defic_arm.viz.meshcat_view import build_animation, export_html, show
+from defic_arm.viz.animation import build_animation
+from defic_arm.viz.export import export_html
+from defic_arm.viz.live import show
 
 __all__ = [
-    # meshcat_view: the 3-D replay
+    # the 3-D replay
     "build_animation",
     "export_html",
     "show",
