@@ -76,6 +76,11 @@ def is_prismatic(joint: pin.JointModel) -> bool:
     return joint.shortname() in _PRISMATIC
 
 
+def symmetric_crba(M: np.ndarray) -> np.ndarray:
+    """``M`` as ``pin.crba`` returned it, with both triangles filled (a copy only when the binding did not)."""
+    return M if crba_fills_both_triangles() else np.triu(M) + np.triu(M, 1).T
+
+
 def example_robot_names() -> list[str]:
     """Return the sorted robot names that example-robot-data's loaders know."""
     from example_robot_data.robots_loader import ROBOTS
@@ -391,8 +396,7 @@ class Robot:
     # ------------------------------------------------------------------ dynamics terms
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia ``M(q)`` (nv, nv), both triangles filled whatever ``pin.crba`` fills."""
-        M = pin.crba(self.model, self.data, q)
-        return M.copy() if crba_fills_both_triangles() else np.triu(M) + np.triu(M, 1).T
+        return symmetric_crba(pin.crba(self.model, self.data, q)).copy()
 
     def coriolis_matrix(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Christoffel-consistent Coriolis matrix ``C(q, v)`` (nv, nv), for which ``Mdot = C + C^T``."""

@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 
 from defic_arm.controllers.base import Controller
-from defic_arm.robot import Robot, crba_fills_both_triangles, is_prismatic
+from defic_arm.robot import Robot, is_prismatic, symmetric_crba
 from defic_arm.target import ForceTarget
 from defic_arm.validation import choice, flag, positive
 
@@ -70,7 +70,6 @@ class DEFIC(Controller):
         self.gain = self.K_I
         self._z_h = np.zeros(robot.nv)
         self._exact = self.momentum == "exact"
-        self._crba_full = crba_fills_both_triangles()
         self._half_dt = 0.5 * self.dt
         # On a model whose inertia cannot change (prismatic joints only), C = 0: skip computing it.
         self._constant_inertia = all(is_prismatic(j) for j in robot.model.joints[1:])
@@ -90,10 +89,7 @@ class DEFIC(Controller):
         """``M_hat(q) v - int(h)`` (a fresh array); advances ``int(h)`` by ``dt``."""
         model, data = self.robot.model, self.robot.data
         M = pin.crba(model, data, q)
-        if self._diagonal:
-            p = np.diag(M) * v
-        else:
-            p = M @ v if self._crba_full else np.triu(M) @ v + np.triu(M, 1).T @ v
+        p = np.diag(M) * v if self._diagonal else symmetric_crba(M) @ v
         p -= self._z_h
         if self._use_h:
             C = pin.computeCoriolisMatrix(model, data, q, v)

@@ -10,7 +10,7 @@ import pinocchio as pin
 from defic_arm.controllers.base import gain_matrix
 from defic_arm.controllers.defic import DEFIC, InertiaModel, MomentumForm
 from defic_arm.errors import ConfigError
-from defic_arm.robot import Robot
+from defic_arm.robot import Robot, symmetric_crba
 from defic_arm.target import ForceTarget
 from defic_arm.validation import choice
 
@@ -145,9 +145,7 @@ class DEFICActiveDamping(DEFIC):
         else:
             Bv = online = J.T @ (self._B_x @ (J @ v))
         if self._D_null is not None:
-            M = self.robot.data.M  # crba's, computed by _momentum at this q
-            if not self._crba_full:
-                M = np.triu(M) + np.triu(M, 1).T
+            M = symmetric_crba(self.robot.data.M)  # crba's, computed by _momentum at this q
             N = null_space_projector(np.diag(np.diag(M)) if self._diagonal else M, J)  # the law's own inertia model
             Bv_null = N.T @ (self._D_null @ (N @ v))
             Bv = Bv + Bv_null
