@@ -8,7 +8,8 @@ Sign conventions: :mod:`defic_arm.conventions`.
 """
 
 from defic_arm.analysis import Summary, closed_loop_residual, summarize, workless_torque
-from defic_arm.contact import CompliantContact, Plane
+from defic_arm.contact import CompliantContact
+from defic_arm.surfaces import Plane
 from defic_arm.controllers import CONTROLLERS, Controller, make_controller
 from defic_arm.errors import (
     ConfigError,
@@ -24,7 +25,7 @@ from defic_arm.robot import Robot
 from defic_arm.scenario import Scenario, shipped_scenario
 from defic_arm.sensor import SensorSpec
 from defic_arm.simulator import Disturbance, Simulator
-from defic_arm.target import ForceTarget
+from defic_arm.targets.force import ForceTarget
 from defic_arm.trajectory import Trajectory
 
 __version__ = "0.1.0"

@@ -1,11 +1,14 @@
-"""Compliant contact between a sphere (or point) on the contact frame and a plane of any pose.
+"""Compliant contact between a sphere (or point) on the contact frame and a surface of any kind.
 
 The normal force is a linear spring-damper (Kelvin-Voigt) that never pulls:
 
-.. math::  f_n = \\max(0,\\; k\\,\\delta - c\\,\\dot{s}), \\qquad \\delta = r - n^T (p - p_0), \\quad
+.. math::  f_n = \\max(0,\\; k\\,\\delta - c\\,\\dot{s}), \\qquad \\delta = r - d(p), \\quad
            \\dot{s} = n^T \\dot{p},
 
-with penetration :math:`\\delta > 0`, outward normal :math:`n`, sphere radius :math:`r`. The damping comes from
+with the surface's signed distance :math:`d(p)` of the tip's centre :math:`p` and its outward normal
+:math:`n` at the closest point (:class:`~defic_arm.surfaces.base.Surface`), penetration :math:`\\delta > 0`,
+tip radius :math:`r`. The force acts along the local normal, so on a curved surface it turns with the
+contact point. The damping comes from
 a coefficient of restitution :math:`e` through the damping ratio :math:`\\zeta`, with :math:`c = 2\\zeta
 \\sqrt{k m}` for the robot's apparent mass :math:`m` along :math:`n` (:meth:`Robot.apparent_mass`).
 
@@ -21,7 +24,7 @@ as :math:`\\zeta \\to 1`: restitutions below that are refused. (The unclamped fo
 
 Friction (optional) is regularised Coulomb: :math:`f_t = -\\mu f_n\\, v_t / \\sqrt{|v_t|^2 + v_\\epsilon^2}`.
 
-Signs follow :mod:`defic_arm.conventions`: the wrench is the one the plane exerts on the robot.
+Signs follow :mod:`defic_arm.conventions`: the wrench is the one the surface exerts on the robot.
 """
 
 from __future__ import annotations
@@ -33,7 +36,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from defic_arm.errors import ConfigError
-from defic_arm.validation import finite_vector, positive, unit_vector
+from defic_arm.surfaces.base import Surface
+from defic_arm.validation import positive
 
 #: The lowest restitution that a clamped, under-damped spring-damper can produce, ``exp(-2)``.
 MIN_RESTITUTION = math.exp(-2.0)
@@ -67,27 +71,11 @@ def damping_ratio(e: float) -> float:
 
 
 @dataclass(frozen=True)
-class Plane:
-    """A plane through ``point`` (3,) [m] with unit outward ``normal`` (3,), pointing toward the robot."""
-
-    point: np.ndarray
-    normal: np.ndarray
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "point", finite_vector("plane point", self.point, 3))
-        object.__setattr__(self, "normal", unit_vector("plane normal", self.normal))
-
-    def signed_distance(self, p: np.ndarray) -> float:
-        """Distance [m] of ``p`` (3,) above the plane, positive on the robot's side."""
-        return float(self.normal @ (np.asarray(p) - self.point))
-
-
-@dataclass(frozen=True)
 class CompliantContact:
-    """A compliant plane contact: stiffness, restitution, friction and the tip's radius.
+    """A compliant contact on a surface: stiffness, restitution, friction and the tip's radius.
 
     Attributes:
-        plane: The surface.
+        surface: The surface (:mod:`defic_arm.surfaces`).
         stiffness: Normal stiffness ``k`` [N/m].
         restitution: Coefficient of restitution ``e`` of an impact, in (0.135, 1].
         friction: Coulomb friction coefficient ``mu`` (0 for a frictionless surface).
@@ -95,7 +83,7 @@ class CompliantContact:
         slip_velocity: Regularisation velocity ``v_eps`` [m/s] of the friction law.
     """
 
-    plane: Plane
+    surface: Surface
     stiffness: float = 1e5
     restitution: float = 0.597
     friction: float = 0.0
@@ -104,14 +92,13 @@ class CompliantContact:
     zeta: float = field(init=False)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.surface, Surface):
+            raise ConfigError(f"contact surface must be a defic_arm Surface (Plane, Sphere, ...), got {self.surface!r}")
         object.__setattr__(self, "stiffness", positive("contact stiffness", self.stiffness))
         object.__setattr__(self, "friction", positive("friction coefficient", self.friction, allow_zero=True))
         object.__setattr__(self, "radius", positive("tip radius", self.radius, allow_zero=True))
         object.__setattr__(self, "slip_velocity", positive("slip velocity", self.slip_velocity))
         object.__setattr__(self, "zeta", damping_ratio(positive("restitution", self.restitution)))
-        # the tip touches when n . p < radius + n . p0
-        object.__setattr__(self, "_reach", self.radius + float(self.plane.normal @ self.plane.point))
-        object.__setattr__(self, "_normal_floats", tuple(self.plane.normal.tolist()))
 
     def damping(self, apparent_mass: float) -> float:
         """Damping ``c = 2 zeta sqrt(k m)`` [N s/m] that gives the restitution for a body of ``apparent_mass`` [kg]."""
@@ -123,10 +110,12 @@ class CompliantContact:
 
     def wrench(
         self, p: np.ndarray, pdot: np.ndarray, damping: float, omega: np.ndarray | None = None
-    ) -> np.ndarray | None:
-        """Wrench (6,) that the plane exerts on the robot, about the frame origin, world-aligned; ``None`` if apart.
+    ) -> tuple[np.ndarray | None, np.ndarray]:
+        """Wrench (6,) the surface exerts on the robot, about the frame origin, world-aligned, and the local normal.
 
-        An inner-loop function: a handful of NumPy calls, no validation.
+        Returns ``(wrench, n)``: ``wrench`` is ``None`` while apart; ``n`` (3,) is the outward normal at the
+        surface point closest to ``p`` (read-only). An inner-loop function: a handful of NumPy calls, no
+        validation.
 
         Args:
             p: Position (3,) [m] of the contact frame's origin (the sphere's centre).
@@ -135,25 +124,25 @@ class CompliantContact:
             omega: The frame's angular velocity (3,) [rad/s]; with a sphere and friction, the slip is that of
                 its lowest point, ``pdot + omega x (-r n)`` (a rolling sphere does not slip).
         """
-        nx, ny, nz = self._normal_floats
-        px, py, pz = p.tolist()  # plain floats: cheaper than NumPy calls on 3-vectors
-        depth = self._reach - (nx * px + ny * py + nz * pz)  # radius - n . (p - p0)
+        distance, normal = self.surface.query(p)
+        depth = self.radius - distance
         if depth <= 0.0:
-            return None
+            return None, normal
+        nx, ny, nz = normal.tolist()
         vx, vy, vz = pdot.tolist()
         vn = nx * vx + ny * vy + nz * vz
         fn = self.stiffness * depth - damping * vn
         if fn <= 0.0:
-            return None
+            return None, normal
         a, b = fn, 0.0  # force = a n - b pdot
         if self.friction > 0.0 and omega is not None:
-            vx, vy, vz = (pdot + np.cross(omega, -self.radius * self.plane.normal)).tolist()
+            vx, vy, vz = (pdot + np.cross(omega, -self.radius * normal)).tolist()
             vn = nx * vx + ny * vy + nz * vz  # the rim's normal velocity equals the centre's: omega x n is tangent
         if self.friction > 0.0:
             # f_t = -mu fn v_t / sqrt(|v_t|^2 + v_eps^2), with v_t = pdot - vn n
-            b = self.friction * fn / math.sqrt(vx * vx + vy * vy + vz * vz - vn * vn + self.slip_velocity**2)
+            b = self.friction * fn / math.sqrt(max(vx * vx + vy * vy + vz * vz - vn * vn, 0.0) + self.slip_velocity**2)
             a = fn + b * vn
         force = (a * nx - b * vx, a * ny - b * vy, a * nz - b * vz)
         if self.radius > 0.0:
-            return np.concatenate((force, np.cross(-self.radius * self.plane.normal, force)))
-        return np.array((*force, 0.0, 0.0, 0.0))
+            return np.concatenate((force, np.cross(-self.radius * normal, force))), normal
+        return np.array((*force, 0.0, 0.0, 0.0)), normal

@@ -58,6 +58,22 @@ class SimulationDivergedError(DeficArmError):
         self.trajectory = trajectory
 
 
+class SimulationInterruptedError(DeficArmError):
+    """The run was interrupted (Ctrl-C); it keeps what it computed.
+
+    Attributes:
+        time: Simulated time [s] reached.
+        step: Control step index reached.
+        trajectory: The trajectory logged up to that step, marked ``meta["interrupted_at"]``.
+    """
+
+    def __init__(self, message: str, time: float, step: int, trajectory: Any) -> None:
+        super().__init__(message)
+        self.time = time
+        self.step = step
+        self.trajectory = trajectory
+
+
 def suggest(name: str, valid: Iterable[str], n: int = 3) -> str:
     """Return ``" (did you mean 'a', 'b'?)"`` for the closest valid names, or ``""`` if none is close."""
     close = difflib.get_close_matches(name, list(valid), n=n, cutoff=0.5)

@@ -1,6 +1,8 @@
 """An experiment: a :class:`~defic_arm.scenario.Scenario` built into a runnable closed loop.
 
-Plant, nominal model, controller, contact and simulator are built and checked whole before anything runs.
+Plant, nominal model, surface, task, controller, contact and simulator are built and checked whole before
+anything runs, and the run's cost (steps, log memory) is estimated and bounded
+(``simulation.max_steps``, ``simulation.max_log_mb``).
 """
 
 from __future__ import annotations
@@ -11,23 +13,41 @@ from typing import Any
 
 import numpy as np
 
-from defic_arm.contact import CompliantContact, Plane
-from defic_arm.controllers import Controller, controller_parameters, make_controller
-from defic_arm.conventions import push_force
+from defic_arm.contact import CompliantContact
+from defic_arm.controllers import Controller, controls_motion, make_controller
 from defic_arm.errors import ConfigError
+from defic_arm.limits import JointLimits
 from defic_arm.posture import choose_posture
 from defic_arm.robot import Robot
-from defic_arm.scenario import Scenario, as_array, controller_gains
-from defic_arm.sensor import SensorSpec
+from defic_arm.scenario import PathSection, Scenario, TaskSection
 from defic_arm.simulator import Disturbance, Simulator
-from defic_arm.target import ForceTarget
+from defic_arm.surfaces import Box, Cylinder, Mesh, Plane, Sphere, Surface
+from defic_arm.targets.force import ForceTarget
+from defic_arm.targets.paths import Circle, Line, PathSpec, Raster, SpeedProfile, Waypoints
+from defic_arm.targets.profiles import Constant, ForceProfile, Ramp, Sine, Steps, Table
+from defic_arm.targets.task import Task
 from defic_arm.trajectory import Trajectory
-from defic_arm.validation import broadcast_vector, flag, integer, positive, unit_vector
+from defic_arm.validation import broadcast_vector, unit_vector
+
+
+@dataclass(frozen=True)
+class Cost:
+    """What a run will cost, estimated before it starts.
+
+    Attributes:
+        control_steps: Control ticks.
+        physics_steps: Plant steps (ticks times substeps).
+        log_bytes: Memory of the preallocated log [bytes].
+    """
+
+    control_steps: int
+    physics_steps: int
+    log_bytes: int
 
 
 @dataclass(frozen=True)
 class Experiment:
-    """Everything a run needs, built and validated.
+    """Everything a run needs, built and checked.
 
     Attributes:
         scenario: The settings it was built from.
@@ -36,6 +56,7 @@ class Experiment:
         simulator: The closed loop.
         q0: Initial configuration (nq,).
         duration: Simulated time [s].
+        cost: The run's estimated cost.
     """
 
     scenario: Scenario
@@ -44,11 +65,12 @@ class Experiment:
     simulator: Simulator
     q0: np.ndarray
     duration: float
+    cost: Cost
 
-    def run(self, *, progress: bool = False) -> Trajectory:
+    def run(self, *, progress: bool = False, meta: dict[str, Any] | None = None) -> Trajectory:
         """Simulate; the trajectory's ``meta["scenario"]`` holds the settings."""
-        meta = {"scenario": self.scenario.to_dict(), "scenario_name": self.scenario.settings.get("name") or ""}
-        return self.simulator.run(self.duration, self.q0, progress=progress, meta=meta)
+        info = {"scenario": self.scenario.to_dict(), "scenario_name": self.scenario.name} | (meta or {})
+        return self.simulator.run(self.duration, self.q0, progress=progress, meta=info)
 
 
 def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
@@ -57,77 +79,101 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
     Args:
         scenario: The settings.
         controller: Registry name that replaces ``controller.name``. Each law gets the gains of
-            ``[controller]`` that it takes; the scenario's schema has already refused unknown gain names.
+            ``[controller]`` that it takes.
+
+    Raises:
+        ConfigError: Anything that cannot run, named: a bad value, a surface out of reach, a path off the
+            surface, a step too large for the contact, a run too costly for the bounds.
     """
-    robot_cfg = scenario.section("robot")
-    plant = Robot.load(scenario.robot_spec, frame=robot_cfg["frame"], locked_joints=robot_cfg["locked_joints"])
-    surface = scenario.section("surface")
-    if surface["normal"] is not None:  # a plane given by point and normal: the tool must push against it
-        direction = -unit_vector("surface.normal", surface["normal"])
-    elif surface["direction"] == "auto":
-        direction = None
-    else:
-        direction = unit_vector("surface.direction", surface["direction"])
-    given_q0 = None if robot_cfg["q0"] == "auto" else plant.check_configuration(robot_cfg["q0"], "robot.q0")
-    enabled = flag("surface.enabled", surface["enabled"])
-    posture = choose_posture(plant, direction, given_q0) if enabled else None
+    rc = scenario.robot
+    plant = Robot.load(
+        scenario.robot_spec,
+        frame=rc.frame,
+        locked_joints=rc.locked_joints,
+        package_dirs=[str(scenario.resolve(d)) for d in rc.package_dirs],
+    )
+    limits = JointLimits.of(plant)
+    given_q0 = None
+    if rc.q0 != "auto":
+        given_q0 = plant.check_configuration(rc.q0, "robot.q0")
+        limits.check_inside(given_q0, "robot.q0")
+    sc = scenario.surface
+    direction = None
+    if sc.kind == "plane" and sc.normal is not None:  # the tool pushes against the given normal
+        direction = -unit_vector("surface.normal", sc.normal)
+    elif sc.direction != "auto":
+        direction = unit_vector("surface.direction", sc.direction)
+    posture = choose_posture(plant, direction, given_q0) if sc.enabled else None
     q0 = posture.q if posture is not None else (plant.q_ref if given_q0 is None else given_q0)
-    sim_cfg = scenario.section("simulation")
-    duration = positive("simulation.duration", sim_cfg["duration"])
-    control_dt = positive("simulation.control_dt", sim_cfg["control_dt"])
-
-    contact = _contact(scenario, plant, q0, None if posture is None else posture.direction)
-    target = _target(scenario, plant, contact)
-    nominal = plant.scaled(positive("nominal.mass_scale", scenario.section("nominal")["mass_scale"]))
-    payload = positive("robot.payload_mass", robot_cfg["payload_mass"], allow_zero=True)
-    if payload > 0.0:  # carried by the plant only: the nominal model was copied before
-        plant = plant.with_payload(payload, as_array("robot.payload_com", robot_cfg["payload_com"]))
-    name, gains = controller_gains(scenario)
-    name = controller or name
-    # [controller] may hold the gains of several laws (so that --controller can switch): pass each its own.
-    accepted = controller_parameters(name)
-    law = make_controller(name, nominal, target, control_dt, **{k: v for k, v in gains.items() if k in accepted})
-
-    limit = sim_cfg["torque_limit"]
-    torque_limit = None if limit == "none" else limit if isinstance(limit, str) else as_array("torque_limit", limit)
-    sensor_cfg = scenario.section("sensor")
-    sensor = SensorSpec(
-        noise_std=sensor_cfg["noise_std"],
-        bias=tuple(as_array("sensor.bias", sensor_cfg["bias"]).tolist()),
-        cutoff_hz=sensor_cfg["cutoff_hz"],
-        delay=sensor_cfg["delay"],
-        rate_hz=sensor_cfg["rate_hz"],
-        seed=integer("sensor.seed", sensor_cfg["seed"]),
-        tool_mass=sensor_cfg["tool_mass"],
-        tool_com=tuple(as_array("sensor.tool_com", sensor_cfg["tool_com"]).tolist()),
-        gravity=tuple(as_array("sensor.gravity", sensor_cfg["gravity"]).tolist()),
-        compensate_tool=flag("sensor.compensate_tool", sensor_cfg["compensate_tool"]),
-        tool_mass_estimate=sensor_cfg["tool_mass_estimate"],
-        tool_com_estimate=None
-        if sensor_cfg["tool_com_estimate"] is None
-        else tuple(as_array("sensor.tool_com_estimate", sensor_cfg["tool_com_estimate"]).tolist()),
+    limits.check_inside(q0, "the start posture q0")
+    sim = scenario.simulation
+    contact = None
+    if sc.enabled:
+        assert posture is not None
+        surface = _surface(scenario, plant, q0, posture.direction)
+        contact = CompliantContact(
+            surface, stiffness=sc.stiffness, restitution=sc.restitution, friction=sc.friction, radius=rc.tip_radius
+        )
+        _check_reach(plant, q0, surface, rc.tip_radius)
+    nominal = plant.scaled(scenario.nominal.mass_scale)
+    if rc.payload_mass > 0.0:  # carried by the plant only: the nominal model was copied before
+        plant = plant.with_payload(rc.payload_mass, np.array(rc.payload_com))
+    name = controller or scenario.controller.name
+    target = _task(scenario, plant, contact, name)
+    if target.surface is not None:
+        target.profile.check(sim.duration, sim.control_dt)
+    law = make_controller(
+        name,
+        nominal,
+        target,
+        sim.control_dt,
+        motion=scenario.motion.gains,
+        torque_limit=sim.torque_limit,
+        anti_windup=sim.anti_windup,
+        **scenario.controller.gains_for(name),
     )
-    dist_cfg = scenario.section("disturbance")
-    disturbance = Disturbance(
-        wrench=dist_cfg["wrench"], torque=dist_cfg["torque"], viscous=dist_cfg["viscous"], coulomb=dist_cfg["coulomb"]
-    )
-    physics_dt = sim_cfg["physics_dt"]
-    friction = (dist_cfg["viscous"], dist_cfg["coulomb"])
+    dc = scenario.disturbance
+    disturbance = Disturbance(wrench=dc.wrench, torque=dc.torque, viscous=dc.viscous, coulomb=dc.coulomb)
+    physics_dt = sim.physics_dt
     if physics_dt == "auto":
-        physics_dt = _auto_physics_dt(plant, q0, contact, control_dt, friction)
+        physics_dt = _auto_physics_dt(plant, q0, contact, sim.control_dt, (dc.viscous, dc.coulomb))
     simulator = Simulator(
         plant,
         law,
         contact,
         physics_dt=physics_dt,
-        sensor=sensor,
+        sensor=scenario.sensor,
         disturbance=disturbance,
-        torque_limit=torque_limit,
-        anti_windup=flag("simulation.anti_windup", sim_cfg["anti_windup"]),
-        max_speed=sim_cfg["max_speed"],
+        joint_stops=sim.joint_stops,
+        max_speed=sim.max_speed,
     )
+    cost = estimate_cost(simulator, sim.duration, law)
+    _check_cost(cost, sim.max_steps, sim.max_log_mb)
     simulator.prepare(q0)  # the physics step against the contact stiffness, before any run
-    return Experiment(scenario, plant, law, simulator, q0, duration)
+    law.reset(q0, np.zeros(plant.nv))  # lays the task out: a path off the surface or out of reach stops here
+    return Experiment(scenario, plant, law, simulator, q0, sim.duration, cost)
+
+
+def estimate_cost(simulator: Simulator, duration: float, law: Controller) -> Cost:
+    """Steps and log memory of a run of ``duration`` [s]."""
+    ticks = round(duration / simulator.control_dt) + 1
+    nq, nv = simulator.plant.nq, simulator.plant.nv
+    width = nq + nv + 6 + 6 + 3 + 3 + 6 + 3 + 3 + nv * len(law.state_views()) + nv  # the log's row and tau
+    return Cost(control_steps=ticks, physics_steps=ticks * simulator.substeps, log_bytes=ticks * width * 8)
+
+
+def _check_cost(cost: Cost, max_steps: float, max_log_mb: float) -> None:
+    if cost.physics_steps > max_steps:
+        raise ConfigError(
+            f"the run would take {cost.physics_steps:.3g} physics steps ({cost.control_steps:.3g} control steps), "
+            f"above simulation.max_steps={max_steps:.3g}: shorten simulation.duration, enlarge simulation.physics_dt, "
+            "or raise simulation.max_steps if you mean it"
+        )
+    if cost.log_bytes > max_log_mb * 1024 * 1024:
+        raise ConfigError(
+            f"the run's log would take {cost.log_bytes / 1024**2:.4g} MB, above simulation.max_log_mb={max_log_mb:g}: "
+            "shorten simulation.duration or raise simulation.max_log_mb if you mean it"
+        )
 
 
 def _auto_physics_dt(
@@ -136,7 +182,8 @@ def _auto_physics_dt(
     """The largest ``control_dt / n``, ``n >= 5``, within the contact's and the joint friction's step bounds."""
     h_max = control_dt / 5
     if contact is not None:
-        h_max = min(h_max, contact.max_physics_dt(plant.apparent_mass(q0, contact.plane.normal)))
+        n = contact.surface.normal_at(plant.frame_position(q0))
+        h_max = min(h_max, contact.max_physics_dt(plant.apparent_mass(q0, n)))
     viscous, coulomb = (
         broadcast_vector(f"disturbance.{n}", f, plant.nv) for n, f in zip(("viscous", "coulomb"), friction, strict=True)
     )
@@ -146,57 +193,126 @@ def _auto_physics_dt(
     return control_dt / math.ceil(control_dt / h_max * (1 - 1e-12))
 
 
-def _contact(scenario: Scenario, plant: Robot, q0: np.ndarray, direction: np.ndarray | None) -> CompliantContact | None:
-    cfg = scenario.section("surface")
-    if not flag("surface.enabled", cfg["enabled"]):
-        return None
-    if cfg["point"] is not None or cfg["normal"] is not None:
-        if cfg["point"] is None or cfg["normal"] is None:
-            raise ConfigError("[surface] takes both 'point' and 'normal', or 'gap' and 'direction'")
-        plane = Plane(point=as_array("surface.point", cfg["point"]), normal=as_array("surface.normal", cfg["normal"]))
+def _surface(scenario: Scenario, plant: Robot, q0: np.ndarray, direction: np.ndarray) -> Surface:
+    """The true surface, made from ``[surface]`` and placed (module docstring of :mod:`defic_arm.scenario`)."""
+    sc, r = scenario.surface, scenario.robot.tip_radius
+    tool = plant.frame_position(q0)
+    origin = np.zeros(3)
+    if sc.kind == "plane":
+        if sc.normal is None:
+            return Plane(point=tool + (sc.gap + r) * direction, normal=-direction)
+        normal = unit_vector("surface.normal", sc.normal)
+        point = np.array(sc.point) if sc.point is not None else tool - (sc.gap + r) * normal
+        return Plane(point=point, normal=normal)
+    if sc.kind == "sphere":
+        assert sc.radius is not None
+        surface: Surface = Sphere(np.array(sc.center) if sc.center is not None else origin, sc.radius)
+    elif sc.kind == "cylinder":
+        assert sc.radius is not None and sc.axis is not None
+        surface = Cylinder(np.array(sc.point) if sc.point is not None else origin, np.array(sc.axis), sc.radius, sc.length)
+    elif sc.kind == "box":
+        assert sc.size is not None
+        surface = Box(np.array(sc.center) if sc.center is not None else origin, np.array(sc.size), np.array(sc.rpy))
     else:
-        gap = positive("surface.gap", cfg["gap"], allow_zero=True)
-        norm = float(np.linalg.norm(direction)) if direction is not None and direction.shape == (3,) else 0.0
-        if norm < 1e-12:
-            raise ConfigError(f"surface.direction must be a non-zero 3-vector, got {cfg['direction']!r}")
-        direction = direction / norm
-        radius = positive("surface.radius", cfg["radius"], allow_zero=True)
-        plane = Plane(point=plant.frame_position(q0) + (gap + radius) * direction, normal=-direction)
-    contact = CompliantContact(
-        plane,
-        stiffness=cfg["stiffness"],
-        restitution=cfg["restitution"],
-        friction=cfg["friction"],
-        radius=cfg["radius"],
-    )
+        assert sc.file is not None
+        surface = Mesh.from_file(
+            scenario.resolve(sc.file),
+            scale=sc.scale,
+            position=np.array(sc.position) if sc.position is not None else None,
+            rpy=np.array(sc.rpy),
+            up=None if sc.up is None else np.array(sc.up),
+        )
+    if sc.absolute:
+        return surface
+    return surface.translated(tool + (sc.gap + r) * direction - surface.support(direction))
+
+
+def _check_reach(plant: Robot, q0: np.ndarray, surface: Surface, radius: float) -> None:
     base, reach = plant.reach()
-    if abs(plane.signed_distance(base)) > reach + contact.radius:
+    distance = surface.signed_distance(base)
+    if distance > reach + radius:
         raise ConfigError(
-            f"the surface is out of reach: it lies {abs(plane.signed_distance(base)):.3g} m from the base of "
-            f"{plant.model.name!r}, whose contact frame reaches {reach:.3g} m at most"
+            f"the surface is out of reach: it lies {distance:.3g} m from the base of {plant.model.name!r}, whose "
+            f"contact frame reaches {reach:.3g} m at most"
         )
-    if plane.signed_distance(plant.frame_position(q0)) < contact.radius:
+    start = surface.signed_distance(plant.frame_position(q0))
+    if start < radius:
         raise ConfigError(
-            f"the contact frame {plant.frame_name!r} starts inside the surface (distance "
-            f"{plane.signed_distance(plant.frame_position(q0)):.4g} m < radius {contact.radius:g} m)"
+            f"the contact frame {plant.frame_name!r} starts inside the surface (distance {start:.4g} m < tip radius "
+            f"{radius:g} m)"
         )
-    return contact
 
 
-def _target(scenario: Scenario, plant: Robot, contact: CompliantContact | None) -> ForceTarget:
-    cfg = scenario.section("task")
-    if cfg["f_des"] is not None:
-        target = ForceTarget.from_value(as_array("task.f_des", cfg["f_des"]), plant.nv)
-    else:
-        if contact is None:
-            raise ConfigError("task.force needs a surface to press on; give task.f_des for free motion")
-        target = ForceTarget("force", push_force(contact.plane.normal, cfg["force"]))
-    if contact is not None and target.kind != "torque":
-        pressing = float(target.wrench[:3] @ contact.plane.normal)
-        if pressing <= 0.0:
-            raise ConfigError(
-                f"the desired force {target.wrench[:3].tolist()} does not press on the surface: its component "
-                f"along the outward normal {contact.plane.normal.tolist()} is {pressing:.4g} N, it must be > 0 "
-                "(f_des = force * normal, see defic_arm.conventions)"
-            )
-    return target
+def _profile(task: TaskSection, scenario: Scenario) -> ForceProfile:
+    spec = task.profile
+    if spec is None:
+        if task.force is None:
+            raise ConfigError("[task] needs force [N], a profile, or f_des")
+        return Constant(task.force)
+    params = {k: v for k, v in spec.items() if k != "kind"}
+    kind = spec["kind"]
+    expected = {
+        "constant": ("force",),
+        "steps": ("initial", "times", "values"),
+        "ramp": ("start", "end", "t0", "t1"),
+        "sine": ("amplitude", "frequency", "offset", "phase", "start", "fade"),
+        "table": ("times", "values", "file"),
+    }[kind]
+    unknown = sorted(set(params) - set(expected))
+    if unknown:
+        raise ConfigError(f"task.profile.{unknown[0]} is not a parameter of a {kind} profile; it takes {', '.join(expected)}")
+    try:
+        if kind == "table" and "file" in params:
+            if set(params) != {"file"}:
+                raise ConfigError("a table profile takes either file (a CSV) or times and values")
+            return Table.from_csv(scenario.resolve(str(params["file"])))
+        cls = {"constant": Constant, "steps": Steps, "ramp": Ramp, "sine": Sine, "table": Table}[kind]
+        return cls(**params)
+    except TypeError as err:
+        raise ConfigError(f"task.profile of kind {kind!r} needs {', '.join(expected)}: {err}") from err
+
+
+def _path(section: PathSection, scenario: Scenario) -> PathSpec | None:
+    if section.kind == "none":
+        return None
+    if section.kind == "line":
+        return Line(section.length)  # type: ignore[arg-type]
+    if section.kind == "circle":
+        return Circle(section.radius, section.turns)  # type: ignore[arg-type]
+    if section.kind == "raster":
+        return Raster(section.width, section.spacing, section.lines)  # type: ignore[arg-type]
+    if section.file is not None:
+        return Waypoints.from_csv(scenario.resolve(section.file), section.interpolation)
+    return Waypoints(np.array(section.points, dtype=float), section.interpolation)
+
+
+def _task(scenario: Scenario, plant: Robot, contact: CompliantContact | None, law: str) -> Task:
+    tc = scenario.task
+    if tc.f_des is not None:
+        if tc.profile is not None or scenario.path.kind != "none":
+            raise ConfigError("task.f_des is a fixed target: it takes no profile and no path")
+        return Task.fixed(ForceTarget.from_value(np.array(tc.f_des), plant.nv))  # the simulator checks it presses
+    if contact is None:
+        raise ConfigError("task.force needs a surface to press on; give task.f_des for free motion")
+    surface = contact.surface
+    offset = np.array(scenario.nominal.surface_offset)
+    nominal_surface = surface.translated(offset) if np.any(offset) else surface
+    motion = scenario.motion
+    if scenario.path.kind != "none" and not (motion.enabled and controls_motion(law)):
+        why = "motion.enabled is false" if not motion.enabled else f"the law {law!r} does not control motion"
+        raise ConfigError(f"a path needs a law that controls the motion subspace, and {why}")
+    return Task(
+        surface=nominal_surface,
+        force=_profile(tc, scenario),
+        tip_radius=scenario.robot.tip_radius,
+        approach_speed=tc.approach_speed,
+        path=_path(scenario.path, scenario),
+        speed=SpeedProfile(scenario.path.speed, scenario.path.accel_time),
+        heading=None if scenario.path.heading is None else np.array(scenario.path.heading),
+        motion=motion.enabled and controls_motion(law),
+        orientation=motion.orientation,
+        tool_axis=None if motion.tool_axis is None else np.array(motion.tool_axis),
+        posture=motion.posture,
+        touch_threshold=tc.touch_threshold,
+        dwell=tc.dwell,
+    )

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from defic_arm.errors import ConfigError, SimulationDivergedError
 from defic_arm.experiment import build
+from defic_arm.files import check_output_folder
 from defic_arm.scenario import Scenario, shipped_scenario
 from defic_arm.trajectory import Trajectory
 
@@ -105,13 +106,12 @@ def run_figure(figure: int, overrides: list[str] | None = None) -> dict[str, Tra
 
 def write_figure(figure: int, out: str | os.PathLike[str], overrides: list[str] | None = None) -> list[Path]:
     """Run a figure's curves, write ``OUT/<controller>.npz`` for each and ``OUT/fig<N>.png``; return the paths."""
-    from defic_arm.viz.plots import plot_paper_figure
+    from defic_arm.viz.plots import plot_paper_figure, save_figure
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_output_folder(out)
     curves = run_figure(figure, overrides)
     paths = [traj.save(out / f"{name}.npz") for name, traj in curves.items()]
-    paths.append(plot_paper_figure(curves, out / f"fig{figure}.png", title=_TITLES[figure]))
+    paths.append(save_figure(plot_paper_figure(curves, title=_TITLES[figure]), out / f"fig{figure}.png"))
     return paths
 
 

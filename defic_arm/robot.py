@@ -88,8 +88,11 @@ def example_robot_names() -> list[str]:
     return sorted(ROBOTS)
 
 
-def resolve_source(name_or_urdf: str | os.PathLike[str]) -> RobotSource:
+def resolve_source(name_or_urdf: str | os.PathLike[str], package_dirs: Sequence[str] = ()) -> RobotSource:
     """Resolve an example-robot-data name or a URDF path to a :class:`RobotSource`.
+
+    ``package://`` mesh URIs of a URDF given by path are looked up in ``package_dirs``, then in the folders of
+    the ``ROS_PACKAGE_PATH`` environment variable (the ROS convention), then beside the URDF.
 
     Raises:
         UnknownRobotError: ``name_or_urdf`` is neither a known robot name nor a path ending in ``.urdf``.
@@ -100,7 +103,9 @@ def resolve_source(name_or_urdf: str | os.PathLike[str]) -> RobotSource:
         path = Path(text).expanduser().resolve()
         if not path.is_file():
             raise RobotLoadError(f"URDF file not found: {str(path)!r}")
-        return RobotSource(name="", urdf=str(path), package_dirs=(str(path.parent), str(path.parent.parent)))
+        ros = [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
+        dirs = tuple(str(Path(d).expanduser().resolve()) for d in (*package_dirs, *ros))
+        return RobotSource(name="", urdf=str(path), package_dirs=(*dirs, str(path.parent), str(path.parent.parent)))
     from example_robot_data.robots_loader import ROBOTS, getModelPath
 
     if text not in ROBOTS:
@@ -251,6 +256,7 @@ class Robot:
         *,
         frame: str | None = None,
         locked_joints: Sequence[str] | str = "auto",
+        package_dirs: Sequence[str] = (),
     ) -> Robot:
         """Load a fixed-base manipulator by example-robot-data name or URDF path.
 
@@ -259,6 +265,7 @@ class Robot:
             frame: Contact frame; ``None`` applies :func:`default_contact_frame`.
             locked_joints: Joint names to lock at the reference posture, or ``"auto"`` to lock those whose
                 name matches :data:`AUTO_LOCK_PATTERN` (fingers, grippers), unless that would lock every joint.
+            package_dirs: Folders where a URDF's ``package://`` meshes are found (:func:`resolve_source`).
 
         Raises:
             UnknownRobotError: Unknown name (close matches are suggested).
@@ -271,7 +278,9 @@ class Robot:
             isinstance(locked_joints, (list, tuple)) and all(isinstance(n, str) for n in locked_joints)
         ):
             raise ConfigError(f'locked_joints must be "auto" or a list of joint names, got {locked_joints!r}')
-        source = resolve_source(name_or_urdf)
+        if name_or_urdf is None or not isinstance(name_or_urdf, (str, os.PathLike)):
+            raise ConfigError(f"a robot is an example-robot-data name or a URDF path, got {name_or_urdf!r}")
+        source = resolve_source(name_or_urdf, package_dirs)
         full = _build_full_model(source)
         q_full = _reference_configuration(full, source)
         names = _auto_locked(full) if locked_joints == "auto" else list(locked_joints)

@@ -1,50 +1,94 @@
-"""Running a scenario to files (what ``defic-arm simulate`` and ``defic-arm demo`` do)."""
+"""Running a scenario to files (what ``defic-arm simulate`` and ``defic-arm demo`` do).
+
+A run folder holds the files of one run, written atomically and stamped with one run id: ``run.npz`` (the
+trajectory), ``summary.json`` (the summary, its units and the outcome), ``run.png`` (and ``run.pdf`` or
+``run.svg`` if asked), ``run.html`` (the meshcat page, if asked) and ``run.csv`` (if asked). Files of an
+earlier run in the folder that this run does not write again are removed, so nothing stale is left beside
+the new run. Two runs into one folder at once are refused (:class:`~defic_arm.files.FolderLock`). Whether the
+folder can be written is checked before the simulation. A run that diverges or is interrupted (Ctrl-C)
+still writes what it computed, marked in ``summary.json``.
+"""
 
 from __future__ import annotations
 
-import json
 import os
+import uuid
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-from defic_arm.analysis import Summary, null_space_drift, residual_phases, summarize
-from defic_arm.errors import SimulationDivergedError, TrajectoryFormatError
+from defic_arm.analysis import UNITS, Summary, residual_phases, summarize
+from defic_arm.errors import SimulationDivergedError, SimulationInterruptedError, TrajectoryFormatError
 from defic_arm.experiment import Experiment, build
+from defic_arm.files import FolderLock, check_output_folder, remove_stale, write_json
+from defic_arm.outcome import EXIT_STATUS, classify
 from defic_arm.robot import Robot
-from defic_arm.scenario import Scenario, shipped_scenario
+from defic_arm.scenario import Scenario, load_scenario
 from defic_arm.trajectory import Trajectory
+
+#: Every file a run may write into its folder.
+RUN_FILES = ("run.npz", "summary.json", "run.png", "run.pdf", "run.svg", "run.html", "run.csv")
+
+#: Figure formats the run's plot can be saved in.
+FIGURE_FORMATS = ("png", "pdf", "svg")
 
 
 @dataclass(frozen=True)
 class RunResult:
-    """What a scenario run wrote.
+    """What a scenario run did and wrote.
 
     Attributes:
         experiment: What ran (plant, controller, simulator), e.g. for :func:`defic_arm.viz.show`.
-        trajectory: The log (partial if the run diverged).
+        trajectory: The log (partial if the run diverged or was interrupted).
         summary: Its metrics.
+        outcome: One of :data:`defic_arm.outcome.OUTCOMES`.
         files: The files written.
-        diverged: The divergence message, or ``None``.
+        run_id: The id stamped into every file of the run.
+        message: Why the run stopped early, or ``None``.
     """
 
     experiment: Experiment
     trajectory: Trajectory
     summary: Summary
+    outcome: str
     files: tuple[Path, ...]
-    diverged: str | None = None
+    run_id: str
+    message: str | None = None
+
+    @property
+    def exit_status(self) -> int:
+        """The exit status of ``defic-arm simulate`` for this outcome (:data:`defic_arm.outcome.EXIT_STATUS`)."""
+        return EXIT_STATUS[self.outcome]
 
     def table(self) -> str:
-        """The summary as an aligned two-column table."""
+        """The summary as an aligned table with units, the outcome last."""
         rows = []
         for key, value in self.summary.to_dict().items():
+            if value is None or value == [] or value == ():
+                continue
             if isinstance(value, float):
                 value = f"{value:.4g}"
-            rows.append((key, "-" if value is None else str(value)))
+            elif isinstance(value, list):
+                value = ", ".join(map(str, value))
+            unit = UNITS.get(key, "")
+            rows.append((key, f"{value} {unit}".strip()))
+        rows.append(("outcome", self.outcome))
         width = max(len(k) for k, _ in rows)
         lines = [f"{k:<{width}}  {v}" for k, v in rows]
-        if self.diverged:
-            lines.append(f"{'DIVERGED':<{width}}  {self.diverged}")
+        if self.message:
+            lines.append(f"{'':<{width}}  {self.message}")
         return "\n".join(lines)
+
+
+def run_record(experiment: Experiment, traj: Trajectory, message: str | None = None) -> dict[str, Any]:
+    """The summary of a run as plain data: every metric, the outcome, and the residual of (17) by phase."""
+    summary = summarize(traj, experiment.plant)
+    outcome = classify(traj, summary)
+    record: dict[str, Any] = summary.to_dict() | {"outcome": outcome, "message": message}
+    if traj.has_surface and experiment.controller.task.target is None and len(traj) > 1:
+        # the paper's closed loop (17), on the plant's own dynamics: see analysis.closed_loop_residual
+        record["residual_17_rms"] = residual_phases(experiment.plant, traj).to_dict()
+    return record
 
 
 def run_scenario(
@@ -56,48 +100,56 @@ def run_scenario(
     html: bool = False,
     csv: bool = False,
     plots: bool = True,
+    formats: tuple[str, ...] = ("png",),
     progress: bool = False,
 ) -> RunResult:
-    """Build and run a scenario, and write its files.
+    """Build and run a scenario, and write its files into the folder ``out`` (module docstring).
 
-    Writes ``OUT/trajectory.npz``, ``OUT/summary.json``, ``OUT/run.png`` (and ``run.html``,
-    ``trajectory.csv`` if asked). A diverged run still writes what it computed.
+    Raises:
+        ConfigError: A bad scenario, before any work.
+        DeficArmError: ``out`` cannot be written (checked before the simulation), or another run holds it.
     """
     if not isinstance(scenario, Scenario):
-        scenario = Scenario.from_file(shipped_scenario(os.fspath(scenario)), overrides)
+        scenario = load_scenario(scenario, overrides)
     elif overrides:
         scenario = scenario.with_overrides(overrides)
+    bad = [f for f in formats if f not in FIGURE_FORMATS]
+    if bad:
+        raise TrajectoryFormatError(f"figure format {bad[0]!r} is not one of {', '.join(FIGURE_FORMATS)}")
+    folder = check_output_folder(out)
     experiment = build(scenario, controller=controller)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    diverged = None
-    try:
-        traj = experiment.run(progress=progress)
-    except SimulationDivergedError as err:
-        traj, diverged = err.trajectory, str(err)
-        traj.meta.update(diverged_at=err.time, diverged=diverged)
-    summary = summarize(traj)
-    files = [traj.save(out / "trajectory.npz")]
-    payload = summary.to_dict() | {"diverged": diverged}
-    if traj.has_surface and experiment.controller.target.kind != "torque" and len(traj) > 1:
-        # the paper's closed loop (17), on the plant's own dynamics: see analysis.closed_loop_residual
-        payload["residual_17_rms"] = residual_phases(experiment.plant, traj).to_dict()
-    if summary.settling_time is not None and experiment.plant.nv > 6:
-        # self-motion of a redundant arm once the force has settled [rad]
-        payload["null_space_drift"] = null_space_drift(experiment.plant, traj, after=summary.settling_time)
-    (out / "summary.json").write_text(json.dumps(payload, indent=2) + "\n")
-    files.append(out / "summary.json")
-    if csv:
-        files.append(traj.to_csv(out / "trajectory.csv"))
-    if plots:
-        from defic_arm.viz.plots import plot_run
+    run_id = uuid.uuid4().hex
+    with FolderLock(folder):
+        message = None
+        try:
+            traj = experiment.run(progress=progress, meta={"run_id": run_id})
+        except (SimulationDivergedError, SimulationInterruptedError) as err:
+            traj, message = err.trajectory, str(err)
+            if isinstance(err, SimulationDivergedError):
+                traj.meta.update(diverged_at=err.time, diverged=message)
+        record = run_record(experiment, traj, message)
+        outcome = record["outcome"]
+        names = ["run.npz", "summary.json"]
+        names += [f"run.{f}" for f in formats] if plots and len(traj) > 1 else []
+        names += ["run.csv"] if csv else []
+        names += ["run.html"] if html and outcome != "diverged" else []
+        remove_stale(folder, list(RUN_FILES), set(names))
+        files = [traj.save(folder / "run.npz")]
+        payload = {"run_id": run_id, "scenario": scenario.name} | record | {"units": UNITS}
+        files.append(write_json(folder / "summary.json", payload))
+        if csv:
+            files.append(traj.to_csv(folder / "run.csv"))
+        if plots and len(traj) > 1:
+            from defic_arm.viz.plots import plot_run, save_figure
 
-        files.append(plot_run(traj, out / "run.png"))
-    if html:
-        from defic_arm.viz import export_html
+            figure = plot_run(traj)
+            files += [save_figure(figure, folder / f"run.{f}") for f in formats]
+        if html and outcome != "diverged":
+            from defic_arm.viz import export_html
 
-        files.append(export_html(experiment.plant, traj, out / "run.html"))
-    return RunResult(experiment, traj, summary, tuple(files), diverged)
+            files.append(export_html(experiment.plant, traj, folder / "run.html"))
+    summary = summarize(traj, experiment.plant)
+    return RunResult(experiment, traj, summary, outcome, tuple(files), run_id, message)
 
 
 def robot_of(trajectory: Trajectory) -> Robot:
@@ -113,7 +165,7 @@ def robot_of(trajectory: Trajectory) -> Robot:
 
 
 def view(path: str | os.PathLike[str], out: str | os.PathLike[str] | None = None) -> Path:
-    """Write the meshcat animation of a saved trajectory next to it (``run.npz`` -> ``run.html``) or to ``out``."""
+    """Write the meshcat page of a saved trajectory next to it (``run.npz`` -> ``run.html``) or to ``out``."""
     from defic_arm.viz import export_html
 
     traj = Trajectory.load(path)
@@ -122,9 +174,10 @@ def view(path: str | os.PathLike[str], out: str | os.PathLike[str] | None = None
 
 
 def demo(out: str | os.PathLike[str], *, progress: bool = False) -> list[Path]:
-    """The main job: the paper's figures and a Panda pushing on a wall; returns the files written.
+    """The main job: the paper's figures, a Panda pushing on a wall, and a Panda polishing; returns the files.
 
-    Fig. 5 and Fig. 6 on the rail, then the Panda with DEFIC: summary, plots and a meshcat animation.
+    Fig. 5 and Fig. 6 on the rail, then the Panda with DEFIC on the wall and on a table along a circle:
+    summaries, plots and meshcat pages.
     """
     from defic_arm.paper import write_figure
 
@@ -132,6 +185,7 @@ def demo(out: str | os.PathLike[str], *, progress: bool = False) -> list[Path]:
     files: list[Path] = []
     for figure in (5, 6):
         files += write_figure(figure, out / f"paper_fig{figure}")
-    result = run_scenario("panda_wall", out / "panda_wall", html=True, progress=progress)
-    files += list(result.files)
+    for name in ("panda_wall", "panda_polish"):
+        result = run_scenario(name, out / name, html=True, progress=progress)
+        files += list(result.files)
     return files

@@ -38,10 +38,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from defic_arm.errors import ConfigError
-from defic_arm.validation import broadcast_vector, finite_vector, positive
+from defic_arm.validation import broadcast_vector, finite_vector, flag, integer, positive
 
 #: Standard gravity in world axes [m/s^2], +z up.
 GRAVITY = (0.0, 0.0, -9.81)
+
+#: Longest sensor delay accepted [s]: far beyond any force sensor, short enough to hold in memory.
+MAX_DELAY = 10.0
 
 
 @dataclass(frozen=True)
@@ -75,6 +78,35 @@ class SensorSpec:
     compensate_tool: bool = True
     tool_mass_estimate: float | None = None
     tool_com_estimate: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        std = broadcast_vector("sensor.noise_std", self.noise_std, 6)
+        if np.any(std < 0):
+            raise ConfigError(f"sensor.noise_std must be >= 0, got {std.tolist()!r}")
+        object.__setattr__(self, "noise_std", float(std[0]) if np.all(std == std[0]) else tuple(std.tolist()))
+        object.__setattr__(self, "bias", tuple(broadcast_vector("sensor.bias", self.bias, 6).tolist()))
+        if self.cutoff_hz is not None:
+            object.__setattr__(self, "cutoff_hz", positive("sensor.cutoff_hz", self.cutoff_hz))
+        delay = positive("sensor.delay", self.delay, allow_zero=True)
+        if delay > MAX_DELAY:
+            raise ConfigError(f"sensor.delay={delay!r} s is beyond any force sensor: it must be <= {MAX_DELAY:g} s")
+        object.__setattr__(self, "delay", delay)
+        if self.rate_hz is not None:
+            object.__setattr__(self, "rate_hz", positive("sensor.rate_hz", self.rate_hz))
+        seed = integer("sensor.seed", self.seed)
+        if seed < 0:
+            raise ConfigError(f"sensor.seed must be a whole number >= 0 (numpy's seeds are), got {seed!r}")
+        object.__setattr__(self, "seed", seed)
+        object.__setattr__(self, "tool_mass", positive("sensor.tool_mass", self.tool_mass, allow_zero=True))
+        object.__setattr__(self, "tool_com", tuple(finite_vector("sensor.tool_com", self.tool_com, 3).tolist()))
+        object.__setattr__(self, "gravity", tuple(finite_vector("sensor.gravity", self.gravity, 3).tolist()))
+        object.__setattr__(self, "compensate_tool", flag("sensor.compensate_tool", self.compensate_tool))
+        if self.tool_mass_estimate is not None:
+            est = positive("sensor.tool_mass_estimate", self.tool_mass_estimate, allow_zero=True)
+            object.__setattr__(self, "tool_mass_estimate", est)
+        if self.tool_com_estimate is not None:
+            com = finite_vector("sensor.tool_com_estimate", self.tool_com_estimate, 3)
+            object.__setattr__(self, "tool_com_estimate", tuple(com.tolist()))
 
     @property
     def estimated_tool_mass(self) -> float:
@@ -120,28 +152,27 @@ class ForceSensor:
     """A sensor model run at the control period ``dt``: :meth:`measure` once per control tick."""
 
     def __init__(self, spec: SensorSpec, dt: float) -> None:
+        if not isinstance(spec, SensorSpec):
+            raise ConfigError(f"a sensor is described by a SensorSpec, got {spec!r}")
         self.spec = spec
         self.dt = positive("control dt", dt)
-        self._std = broadcast_vector("sensor noise_std", spec.noise_std, 6)
-        if np.any(self._std < 0):
-            raise ConfigError(f"sensor noise_std must be >= 0, got {self._std.tolist()!r}")
-        self._bias = finite_vector("sensor bias", spec.bias, 6)
+        self._std = broadcast_vector("sensor.noise_std", spec.noise_std, 6)
+        self._bias = np.array(spec.bias)
         self._alpha = 1.0
         if spec.cutoff_hz is not None:
-            self._alpha = 1.0 - math.exp(-2.0 * math.pi * positive("sensor cutoff_hz", spec.cutoff_hz) * dt)
-        self._delay_steps = round(positive("sensor delay", spec.delay, allow_zero=True) / dt)
+            self._alpha = 1.0 - math.exp(-2.0 * math.pi * spec.cutoff_hz * dt)
+        self._delay_steps = round(spec.delay / dt)
         self._hold_steps = 1
         if spec.rate_hz is not None:
-            rate = positive("sensor rate_hz", spec.rate_hz)
-            if rate * dt > 1.0 + 1e-9:
-                raise ConfigError(f"sensor rate_hz={rate} exceeds the control rate {1.0 / dt:g} Hz")
-            self._hold_steps = max(1, round(1.0 / (rate * dt)))
-        self._tool_mass = positive("sensor tool_mass", spec.tool_mass, allow_zero=True)
-        self._tool_com = finite_vector("sensor tool_com", spec.tool_com, 3)
-        self._gravity = finite_vector("sensor gravity", spec.gravity, 3)
-        self._est_mass = positive("sensor tool_mass_estimate", spec.estimated_tool_mass, allow_zero=True)
+            if spec.rate_hz * dt > 1.0 + 1e-9:
+                raise ConfigError(f"sensor.rate_hz={spec.rate_hz} exceeds the control rate {1.0 / dt:g} Hz")
+            self._hold_steps = max(1, round(1.0 / (spec.rate_hz * dt)))
+        self._tool_mass = spec.tool_mass
+        self._tool_com = np.array(spec.tool_com)
+        self._gravity = np.array(spec.gravity)
+        self._est_mass = spec.estimated_tool_mass
         est_com = spec.tool_com if spec.tool_com_estimate is None else spec.tool_com_estimate
-        self._est_com = finite_vector("sensor tool_com_estimate", est_com, 3)
+        self._est_com = np.array(est_com)
         self._tool = self._tool_mass > 0.0
         self._compensate = self._est_mass > 0.0
         self.ideal = spec.is_ideal

@@ -11,7 +11,8 @@ where :math:`\\oplus` is ``pin.integrate`` (``q + h v`` when the configuration s
 ``nq == nv``), and the plant's torque also carries the joint friction of :class:`Disturbance`.
 ``f_ext`` is the contact wrench (:mod:`defic_arm.contact`, signs in :mod:`defic_arm.conventions`);
 the disturbances ``f_w`` (a wrench at the contact frame) and ``tau_w`` (joint torques) act on the plant only
-and are never measured. The plant's gravity is Pinocchio's ``model.gravity``.
+and are never measured. The plant's gravity is Pinocchio's ``model.gravity``. The plant also carries stiff,
+damped stops at the URDF position limits (:mod:`defic_arm.limits`), which the controller does not know.
 """
 
 from __future__ import annotations
@@ -25,10 +26,11 @@ import pinocchio as pin
 
 from defic_arm.contact import CompliantContact
 from defic_arm.controllers.base import Controller
-from defic_arm.errors import ConfigError, SimulationDivergedError
+from defic_arm.errors import ConfigError, SimulationDivergedError, SimulationInterruptedError
+from defic_arm.limits import JointLimits, JointStops
 from defic_arm.robot import WORLD_ALIGNED, Robot
 from defic_arm.sensor import ForceSensor, SensorSpec
-from defic_arm.trajectory import Trajectory
+from defic_arm.trajectory import ARRAY_NAMES, Trajectory
 from defic_arm.validation import broadcast_vector, finite_vector, positive
 
 TimeFunction = Callable[[float], np.ndarray]
@@ -84,12 +86,12 @@ class Simulator:
             must not exceed :meth:`CompliantContact.max_physics_dt` for the robot's apparent mass.
         sensor: Imperfections of the force/torque sensor; ideal by default.
         disturbance: Unmeasured plant inputs.
-        torque_limit: ``None`` (no saturation), ``"urdf"`` (the URDF effort limits; 0, inf and 1.8e308 mean
-            none) or an (nv,) array [N m]: the controller's output is clipped to ``[-limit, limit]``
-            (:meth:`Controller.set_torque_limit`, with or without ``anti_windup``).
-        anti_windup: Back-calculation of the force integral at the limit (default on).
+        joint_stops: Whether the plant has stops at the URDF position limits (:mod:`defic_arm.limits`).
         max_speed: A bound on the joint velocity's norm ``|qd|`` [rad/s or m/s]; above it the run counts as
             diverged.
+
+    The torque limit is the controller's own (:class:`~defic_arm.controllers.base.Controller`'s
+    ``torque_limit``), fixed when it was built.
 
     Raises:
         ConfigError: Any invalid setting, before any work is done.
@@ -104,8 +106,7 @@ class Simulator:
         physics_dt: float = 1e-4,
         sensor: SensorSpec | None = None,
         disturbance: Disturbance | None = None,
-        torque_limit: str | np.ndarray | None = None,
-        anti_windup: bool = True,
+        joint_stops: bool = True,
         max_speed: float = 1e3,
     ) -> None:
         if controller.robot is plant:
@@ -129,10 +130,9 @@ class Simulator:
         self._dist_torque = _constant_or_function("disturbance torque", disturbance.torque, (plant.nv,), plant.nv)
         self._viscous, self._coulomb = self._friction(disturbance)
         self._slip = positive("friction slip_velocity", disturbance.slip_velocity)
-        self.torque_limit = self._limits(torque_limit)
-        if self.torque_limit is not None and np.all(np.isinf(self.torque_limit)):
-            self.torque_limit = None  # a URDF without limits
-        self.anti_windup = bool(anti_windup)
+        self.limits = JointLimits.of(plant)
+        self.joint_stops = bool(joint_stops)
+        self._stops: JointStops | None = None
         self.max_speed = positive("max_speed", max_speed)
         self.contact_damping = 0.0
         self.apparent_mass = float("nan")
@@ -145,20 +145,6 @@ class Simulator:
                 raise ConfigError(f"joint friction {name} must be >= 0, got {value.tolist()!r}")
             out.append(value if np.any(value > 0) else None)
         return out[0], out[1]
-
-    def _limits(self, torque_limit: str | np.ndarray | None) -> np.ndarray | None:
-        if torque_limit is None:
-            return None
-        if isinstance(torque_limit, str):
-            if torque_limit != "urdf":
-                raise ConfigError(
-                    f"torque_limit must be None, 'urdf' or an array of {self.plant.nv}; got {torque_limit!r}"
-                )
-            return self.plant.effort_limit
-        lim = np.array(torque_limit, dtype=float).reshape(-1)
-        if lim.size != self.plant.nv or np.any(~(lim > 0)):
-            raise ConfigError(f"torque_limit must hold {self.plant.nv} values > 0, got {lim.tolist()!r}")
-        return lim
 
     def prepare(self, q0: np.ndarray) -> None:
         """Derive the contact damping from the apparent mass at ``q0`` and check the physics step against it.
@@ -178,9 +164,19 @@ class Simulator:
                     f"(viscous + coulomb / slip_velocity, up to {slope.max():.3g} N m s/rad) on joint inertias down to "
                     f"{inertia.min():.3g} kg m^2 needs physics_dt <= min(M_jj / slope_j) = {h_max:.3g} s"
                 )
+        self._stops = self.limits.stops(self.plant, q0, self.physics_dt) if self.joint_stops else None
         if self.contact is None:
             return
-        n = self.contact.plane.normal
+        n = self.contact.surface.normal_at(self.plant.frame_position(q0))
+        target = self.controller.task.target
+        if target is not None and target.kind != "torque":
+            pressing = float(target.wrench[:3] @ n)
+            if pressing <= 0.0:
+                raise ConfigError(
+                    f"the desired force {target.wrench[:3].tolist()} N does not press on the surface: its component "
+                    f"along the surface's outward normal {n.round(6).tolist()} is {pressing:.4g} N, it must be > 0 "
+                    "(f_des = force * normal, see defic_arm.conventions); a surface can only push"
+                )
         self.apparent_mass = self.plant.apparent_mass(q0, n)
         self.contact_damping = self.contact.damping(self.apparent_mass)
         h_max = self.contact.max_physics_dt(self.apparent_mass)
@@ -202,22 +198,25 @@ class Simulator:
         """Simulate ``duration`` seconds from ``(q0, v0)`` (default: the reference posture at rest).
 
         Raises:
-            ConfigError: Bad duration, state or step (before any work).
+            ConfigError: Bad duration, state (``q0`` outside the URDF limits) or step, before any work.
             SimulationDivergedError: The state became non-finite or too fast; carries the partial trajectory.
+            SimulationInterruptedError: Ctrl-C during the run; carries the partial trajectory.
         """
         plant, ctrl = self.plant, self.controller
         duration = positive("duration", duration)
         q = plant.check_configuration(plant.q_ref if q0 is None else q0, "q0").copy()
         v = plant.check_velocity(np.zeros(plant.nv) if v0 is None else v0, "v0").copy()
+        self.limits.check_inside(q, "q0")
         self.prepare(q)
         n_steps = round(duration / self.control_dt) + 1
-        ctrl.set_torque_limit(self.torque_limit, anti_windup=self.anti_windup)  # this simulator's, at every run
         ctrl.reset(q, v)
         self.sensor.reset()
         live_states = ctrl.state_views()
         log = _Log(n_steps, plant.nq, plant.nv, tuple(live_states))
         states = tuple(live_states.values())  # live views: their values before each tick are logged
-        rows, taus = log.rows, log.tau
+        rows, taus, split = log.rows, log.tau, log.split
+        f_des, reference = ctrl.f_des, ctrl.reference_position  # what the law aimed at, read after its tick
+        axis = ctrl.tool_axis()  # the tool's axis in the contact frame, logged in world axes
 
         model, data, fid = plant.model, plant.data, plant.frame_id
         vector_space = model.nq == model.nv
@@ -225,56 +224,74 @@ class Simulator:
         contact, damping = self.contact, self.contact_damping
         dist_w, dist_tau = self._dist_wrench, self._dist_torque
         viscous, coulomb, slip2 = self._viscous, self._coulomb, self._slip**2
+        stops = self._stops
         measure, ideal = self.sensor.measure, self.sensor.ideal
         max_speed2 = min(self.max_speed, 1e150) ** 2
         bar = _progress(n_steps, progress)
-        zero6 = np.zeros(6)
-        for k in range(n_steps):
-            t = k * dt
-            # kinematics and contact at the sample; the log row holds the state before this tick's torque
-            J, p, pdot, w = _contact_state(model, data, fid, q, v, contact, damping)
-            wrench = zero6 if w is None else w
-            meas = wrench if ideal else measure(wrench, data.oMf[fid].rotation)
-            np.concatenate((q, v, wrench, meas, p, pdot, *states), out=rows[k])
-            tau = ctrl.torque(q, v, meas)  # saturated by the controller itself, at torque_limit
-            taus[k] = tau
-            if k == n_steps - 1:
-                break
-            for s in range(sub):
-                if s:
-                    J, p, pdot, w = _contact_state(model, data, fid, q, v, contact, damping)
-                tau_total = tau if w is None else tau + J.T @ w
-                if dist_w is not None:
-                    tau_total = tau_total + J.T @ dist_w(t + s * h)
-                if dist_tau is not None:
-                    tau_total = tau_total + dist_tau(t + s * h)
-                if viscous is not None:
-                    tau_total = tau_total - viscous * v
-                if coulomb is not None:
-                    tau_total = tau_total - coulomb * v / np.sqrt(v * v + slip2)
-                a = pin.aba(model, data, q, v, tau_total)
-                a *= h  # a is Data's buffer, rewritten by the next call
-                v += a
-                if vector_space:
-                    q += h * v
-                else:
-                    q = pin.integrate(model, q, h * v)
-            if not v @ v < max_speed2:  # also catches NaN
-                if bar is not None:
-                    bar.close()
-                speed = float(np.sqrt(v @ v))
-                what = "non-finite" if not np.isfinite(speed) else f"{speed:.3g} (> max_speed {self.max_speed:g})"
-                raise SimulationDivergedError(
-                    f"simulation diverged between t={t:.4f} s and t={t + dt:.4f} s (control step {k}): "
-                    f"joint speed |qd| {what}; the partial trajectory ({k + 1} samples) is on this error's .trajectory",
-                    time=t,
-                    step=k,
-                    trajectory=log.trajectory(k + 1, self, meta),
+        zero6, no_normal = np.zeros(6), np.full(3, np.nan)
+        k = 0
+        try:
+            for k in range(n_steps):
+                t = k * dt
+                # kinematics and contact at the sample; the log row holds the state before this tick's torque
+                J, p, pdot, w, normal = _contact_state(model, data, fid, q, v, contact, damping)
+                wrench = zero6 if w is None else w
+                meas = wrench if ideal else measure(wrench, data.oMf[fid].rotation)
+                row = rows[k]
+                np.concatenate((q, v, wrench, meas, p, pdot, *states), out=row[:split])  # the states before the tick
+                tau = ctrl.torque(q, v, meas)  # saturated by the controller itself, at its torque limit
+                np.concatenate(
+                    (f_des, reference(), no_normal if normal is None else normal, data.oMf[fid].rotation @ axis),
+                    out=row[split:],
                 )
-            if bar is not None and k % 100 == 99:
-                bar.update(100)
-        if bar is not None:
-            bar.close()
+                taus[k] = tau
+                if k == n_steps - 1:
+                    break
+                for s in range(sub):
+                    if s:
+                        J, p, pdot, w, _ = _contact_state(model, data, fid, q, v, contact, damping)
+                    tau_total = tau if w is None else tau + J.T @ w
+                    if dist_w is not None:
+                        tau_total = tau_total + J.T @ dist_w(t + s * h)
+                    if dist_tau is not None:
+                        tau_total = tau_total + dist_tau(t + s * h)
+                    if viscous is not None:
+                        tau_total = tau_total - viscous * v
+                    if coulomb is not None:
+                        tau_total = tau_total - coulomb * v / np.sqrt(v * v + slip2)
+                    if stops is not None:
+                        stop = stops.torque(q, v)
+                        if stop is not None:
+                            tau_total = tau_total + stop
+                    a = pin.aba(model, data, q, v, tau_total)
+                    a *= h  # a is Data's buffer, rewritten by the next call
+                    v += a
+                    if vector_space:
+                        q += h * v
+                    else:
+                        q = pin.integrate(model, q, h * v)
+                if not v @ v < max_speed2:  # also catches NaN
+                    speed = float(np.sqrt(v @ v))
+                    what = "non-finite" if not np.isfinite(speed) else f"{speed:.3g} (> max_speed {self.max_speed:g})"
+                    raise SimulationDivergedError(
+                        f"simulation diverged between t={t:.4f} s and t={t + dt:.4f} s (control step {k}): "
+                        f"joint speed |qd| {what}; kept the {k + 1} samples before it",
+                        time=t,
+                        step=k,
+                        trajectory=log.trajectory(k + 1, self, meta),
+                    )
+                if bar is not None and k % 100 == 99:
+                    bar.update(100)
+        except KeyboardInterrupt as err:
+            raise SimulationInterruptedError(
+                f"interrupted at t={k * dt:.4f} s (control step {k}); kept the {k} samples before it",
+                time=k * dt,
+                step=k,
+                trajectory=log.trajectory(k, self, (meta or {}) | {"interrupted_at": k * dt}),
+            ) from err
+        finally:
+            if bar is not None:
+                bar.close()
         return log.trajectory(n_steps, self, meta)
 
 
@@ -286,8 +303,8 @@ def _contact_state(
     v: np.ndarray,
     contact: CompliantContact | None,
     damping: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
-    """Jacobian (6, nv), position (3,), velocity (3,) of the contact frame and the contact wrench (or None)."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """Jacobian (6, nv), position (3,), velocity (3,) of the contact frame, the contact wrench (or None), the normal."""
     pin.computeJointJacobians(model, data, q)
     J = pin.getFrameJacobian(model, data, fid, WORLD_ALIGNED)
     if J.ndim == 1:
@@ -295,22 +312,30 @@ def _contact_state(
     p = pin.updateFramePlacement(model, data, fid).translation  # data.oMf[fid] holds the frame's pose
     pdot = J[:3] @ v
     if contact is None:
-        return J, p, pdot, None
+        return J, p, pdot, None, None
     omega = J[3:] @ v if contact.radius > 0.0 and contact.friction > 0.0 else None  # slip at the sphere's rim
-    return J, p, pdot, contact.wrench(p, pdot, damping, omega)
+    w, normal = contact.wrench(p, pdot, damping, omega)
+    return J, p, pdot, w, normal
 
 
 class _Log:
-    """One preallocated row per control tick: ``q, v, f_ext, f_meas, ee_pos, ee_vel, states...``, and ``tau``."""
+    """One preallocated row per control tick, and ``tau``.
+
+    A row holds what is known before the law's tick (``q, v, f_ext, f_meas, ee_pos, ee_vel`` and the law's
+    states), then, from column :attr:`split` on, what the law aimed at in that tick (``f_des, ref_pos``) and the
+    surface's normal under the tool.
+    """
 
     def __init__(self, n: int, nq: int, nv: int, state_names: tuple[str, ...]) -> None:
         sizes = {"q": nq, "v": nv, "f_ext": 6, "f_meas": 6, "ee_pos": 3, "ee_vel": 3}
         sizes |= {f"state_{name}": nv for name in state_names}
+        sizes |= {"f_des": 6, "ref_pos": 3, "normal": 3, "ee_axis": 3}
         self.columns: dict[str, slice] = {}
         start = 0
         for name, size in sizes.items():
             self.columns[name] = slice(start, start + size)
             start += size
+        self.split = self.columns["f_des"].start
         self.rows = np.zeros((n, start))
         self.tau = np.zeros((n, nv))
 
@@ -321,13 +346,32 @@ class _Log:
             "robot_source": plant.source.name or plant.source.urdf if plant.source else "",
             "frame": plant.frame_name,
             "locked_joints": list(plant.locked_joints),
+            "joint_names": plant.joint_names,
+            "joints": [
+                {"name": plant.model.names[j], "nq": jm.nq, "nv": jm.nv, "idx_q": jm.idx_q, "idx_v": jm.idx_v}
+                for j, jm in enumerate(plant.model.joints)
+                if j > 0
+            ],
             "controller": ctrl.name,
             "gains": ctrl.gains,
+            "task": ctrl.task.describe(),
             "control_dt": sim.control_dt,
             "physics_dt": sim.physics_dt,
             "apparent_mass": sim.apparent_mass,
             "contact_damping": sim.contact_damping,
             "effort_limit": plant.effort_limit.tolist(),
+            "torque_limit": None if ctrl.limit is None else ctrl.limit.tolist(),
+            "velocity_limit": sim.limits.velocity.tolist(),
+            "position_limits": {
+                "names": list(sim.limits.names),
+                "v_index": sim.limits.v_index.tolist(),
+                "q_index": sim.limits.q_index.tolist(),
+                "lower": sim.limits.lower.tolist(),
+                "upper": sim.limits.upper.tolist(),
+            },
+            "joint_stops": sim.joint_stops,
+            "tool_axis": ctrl.tool_axis().tolist(),
+            **ctrl.timeline(),
         }
         if sim.contact is not None:
             c = sim.contact
@@ -337,8 +381,8 @@ class _Log:
                 "friction": c.friction,
                 "radius": c.radius,
             }
+            info["surface"] = c.surface.describe()
         info.update(meta or {})
-        plane = sim.contact.plane if sim.contact is not None else None
 
         def col(name: str) -> np.ndarray:
             return self.rows[:n, self.columns[name]].copy()
@@ -346,11 +390,8 @@ class _Log:
         return Trajectory(
             t=np.arange(n) * sim.control_dt,
             tau=self.tau[:n].copy(),
-            **{name: col(name) for name in ("q", "v", "f_ext", "f_meas", "ee_pos", "ee_vel")},
+            **{name: col(name) for name in ARRAY_NAMES if name not in ("t", "tau")},
             states={name[len("state_") :]: col(name) for name in self.columns if name.startswith("state_")},
-            f_des=ctrl.target.wrench,
-            surface_point=plane.point.copy() if plane else np.full(3, np.nan),
-            surface_normal=plane.normal.copy() if plane else np.full(3, np.nan),
             meta=info,
         )
 

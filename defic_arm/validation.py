@@ -10,11 +10,35 @@ import numpy as np
 from defic_arm.errors import ConfigError
 
 
-def positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
-    """Return ``value`` as a float after checking that it is finite and positive (or zero if allowed)."""
+def _has_bool(value: Any) -> bool:
+    """Whether ``value`` is a boolean or a (nested) sequence holding one: ``true`` is not a number here."""
+    if isinstance(value, (bool, np.bool_)):
+        return True
+    if isinstance(value, (list, tuple)):
+        return any(_has_bool(v) for v in value)
+    return isinstance(value, np.ndarray) and value.dtype == bool
+
+
+def number(name: str, value: Any) -> float:
+    """Return ``value`` as a finite float; booleans and strings are refused."""
+    if _has_bool(value) or isinstance(value, str):
+        raise ConfigError(f"{name} must be a number, got {value!r}")
     try:
         x = float(value)
-    except (TypeError, ValueError) as err:
+    except (TypeError, ValueError, OverflowError) as err:
+        raise ConfigError(f"{name} must be a number, got {value!r}") from err
+    if not math.isfinite(x):
+        raise ConfigError(f"{name} must be finite, got {x!r}")
+    return x
+
+
+def positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
+    """Return ``value`` as a float after checking that it is finite and positive (or zero if allowed)."""
+    if _has_bool(value) or isinstance(value, str):
+        raise ConfigError(f"{name} must be a number, got {value!r}")
+    try:
+        x = float(value)
+    except (TypeError, ValueError, OverflowError) as err:
         raise ConfigError(f"{name} must be a number, got {value!r}") from err
     if not math.isfinite(x):
         raise ConfigError(f"{name} must be finite, got {x!r}")
@@ -26,6 +50,8 @@ def positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
 
 def finite_vector(name: str, value: Any, size: int | tuple[int, ...]) -> np.ndarray:
     """Return ``value`` as a float array of the given size (or one of the given sizes), all finite."""
+    if _has_bool(value) or isinstance(value, str):
+        raise ConfigError(f"{name} must be a vector of numbers, got {value!r}")
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as err:
@@ -44,6 +70,8 @@ def finite_vector(name: str, value: Any, size: int | tuple[int, ...]) -> np.ndar
 
 def broadcast_vector(name: str, value: Any, size: int) -> np.ndarray:
     """A scalar or a vector of ``size`` numbers as a float array (size,), all finite."""
+    if _has_bool(value) or isinstance(value, str):
+        raise ConfigError(f"{name} must be a number or {size} numbers, got {value!r}")
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as err:
@@ -78,6 +106,6 @@ def integer(name: str, value: Any) -> int:
 
 def choice(name: str, value: Any, valid: tuple[str, ...]) -> str:
     """Return ``value`` if it is one of ``valid``; otherwise raise naming the valid choices."""
-    if value not in valid:
+    if not isinstance(value, str) or value not in valid:
         raise ConfigError(f"{name} must be one of {', '.join(map(repr, valid))}; got {value!r}")
     return str(value)

@@ -8,7 +8,7 @@ from conftest import rail_experiment
 
 from defic_arm.controllers import CONTROLLERS, DEFIC, controller_parameters, make_controller
 from defic_arm.errors import ConfigError
-from defic_arm.target import ForceTarget
+from defic_arm.targets.force import ForceTarget
 
 F = ForceTarget("force", [-5.0, 0.0, 0.0])
 

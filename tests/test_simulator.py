@@ -10,7 +10,7 @@ from defic_arm.controllers import make_controller
 from defic_arm.errors import ConfigError, SimulationDivergedError
 from defic_arm.robot import Robot
 from defic_arm.simulator import Disturbance, Simulator
-from defic_arm.target import ForceTarget
+from defic_arm.targets.force import ForceTarget
 
 
 def test_a_diverging_run_says_when_and_keeps_the_partial_trajectory():

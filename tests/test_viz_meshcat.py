@@ -19,12 +19,13 @@ import pinocchio as pin
 import pytest
 import umsgpack
 
-from defic_arm.contact import CompliantContact, Plane
+from defic_arm.contact import CompliantContact
+from defic_arm.surfaces import Plane
 from defic_arm.controllers import make_controller
 from defic_arm.errors import ConfigError, DeficArmError
 from defic_arm.robot import Robot
 from defic_arm.simulator import Simulator
-from defic_arm.target import ForceTarget
+from defic_arm.targets.force import ForceTarget
 from defic_arm.trajectory import Trajectory
 from defic_arm.viz import build_animation, export_html, show
 from defic_arm.viz.animation import ARROW_HEAD_LENGTH, frame_samples

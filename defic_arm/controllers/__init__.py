@@ -18,13 +18,18 @@ import inspect
 from typing import Any
 
 from defic_arm.controllers.base import Controller
-from defic_arm.controllers.defic import DEFIC, DEFICAuxiliary
-from defic_arm.controllers.defic_ad import DEFICActiveDamping
+from defic_arm.controllers.motion import MotionGains
+from defic_arm.controllers.defic import DEFIC, INERTIA_MODELS, MOMENTUM_FORMS, DEFICAuxiliary
+from defic_arm.controllers.defic_ad import DAMPING_SPACES, DEFICActiveDamping
 from defic_arm.controllers.fic import FIC, FICActiveDamping
 from defic_arm.controllers.none import NoControl
 from defic_arm.errors import ConfigError, suggest
 from defic_arm.robot import Robot
-from defic_arm.target import ForceTarget
+from defic_arm.targets.force import ForceTarget
+from defic_arm.targets.task import Task
+
+#: Constructor arguments that are not gains: the model, the task, the period, and what every law is built with.
+_NOT_GAINS = frozenset({"self", "robot", "target", "dt", "motion", "torque_limit", "anti_windup"})
 
 #: Every law by registry name.
 CONTROLLERS: dict[str, type[Controller]] = {
@@ -36,14 +41,30 @@ def controller_parameters(name: str) -> dict[str, bool]:
     """The gain names that law ``name`` takes, each mapped to whether it is required."""
     cls = _lookup(name)
     params = inspect.signature(cls.__init__).parameters
-    skip = {"self", "robot", "target", "dt"}
-    return {p: v.default is inspect.Parameter.empty for p, v in params.items() if p not in skip}
+    return {p: v.default is inspect.Parameter.empty for p, v in params.items() if p not in _NOT_GAINS}
 
 
-def make_controller(name: str, robot: Robot, target: ForceTarget, dt: float, **gains: Any) -> Controller:
+def controls_motion(name: str) -> bool:
+    """Whether law ``name`` enforces a task's motion subspace (the DEFIC family does; FIC and ``none`` do not)."""
+    return "motion" in inspect.signature(_lookup(name).__init__).parameters
+
+
+def make_controller(
+    name: str,
+    robot: Robot,
+    target: ForceTarget | Task,
+    dt: float,
+    *,
+    motion: MotionGains | None = None,
+    torque_limit: Any = None,
+    anti_windup: bool = True,
+    **gains: Any,
+) -> Controller:
     """Build law ``name`` on the nominal ``robot``; unknown or missing gains are reported with the valid ones.
 
-    ``K_I`` is required by every law but ``none`` (which ignores it and all other gains).
+    ``K_I`` is required by every law but ``none`` (which ignores it and all other gains). ``motion`` sets the
+    target dynamics of a task's motion subspace for the laws that enforce one (:func:`controls_motion`);
+    ``torque_limit`` and ``anti_windup`` are fixed in the law (:class:`~defic_arm.controllers.base.Controller`).
     """
     cls = _lookup(name)
     if cls is NoControl:
@@ -55,7 +76,10 @@ def make_controller(name: str, robot: Robot, target: ForceTarget, dt: float, **g
     missing = [p for p, required in params.items() if required and p not in gains]
     if missing:
         raise ConfigError(f"controller {name!r} needs {', '.join(missing)}; its gains: {', '.join(params)}")
-    return cls(robot, target, dt=dt, **gains)
+    built = {"torque_limit": torque_limit, "anti_windup": anti_windup}
+    if controls_motion(name):
+        built["motion"] = motion
+    return cls(robot, target, dt=dt, **built, **gains)
 
 
 def _lookup(name: str) -> type[Controller]:
@@ -66,6 +90,9 @@ def _lookup(name: str) -> type[Controller]:
 
 __all__ = [
     "CONTROLLERS",
+    "DAMPING_SPACES",
+    "INERTIA_MODELS",
+    "MOMENTUM_FORMS",
     "DEFIC",
     "FIC",
     "Controller",
@@ -73,6 +100,8 @@ __all__ = [
     "DEFICAuxiliary",
     "FICActiveDamping",
     "NoControl",
+    "MotionGains",
     "controller_parameters",
+    "controls_motion",
     "make_controller",
 ]

@@ -1,15 +1,24 @@
-"""DEFIC, the D'Alembertian-force-Error based Force Integral Control: (4), (7) and (16) of the paper."""
+"""DEFIC, the D'Alembertian-force-Error based Force Integral Control: (4), (7) and (16) of the paper.
+
+With a surface task that controls its motion subspace (:mod:`defic_arm.controllers.motion`), the law's
+desired generalised force carries the motion's target dynamics, ``w = tau_des - J^T F - N^T tau_0``, in both
+places where (16) has ``tau_des``: the closed loop is then (17) with those terms on its right-hand side.
+"""
 
 from __future__ import annotations
 
+import math
 from typing import Any, Literal
 
 import numpy as np
 import pinocchio as pin
 
 from defic_arm.controllers.base import Controller
+from defic_arm.controllers.motion import MotionGains, MotionImpedance
+from defic_arm.errors import ConfigError
 from defic_arm.robot import Robot, is_prismatic, symmetric_crba
-from defic_arm.target import ForceTarget
+from defic_arm.targets.force import ForceTarget
+from defic_arm.targets.task import Task
 from defic_arm.validation import choice, flag, positive
 
 MomentumForm = Literal["paper", "exact"]
@@ -45,6 +54,9 @@ class DEFIC(Controller):
         momentum: ``"paper"`` (default) or ``"exact"``.
         inertia: ``"full"`` (default) or ``"diagonal"``.
         coriolis: Whether the momentum term integrates ``h`` (default ``True``).
+        motion: The motion subspace's target dynamics (:class:`~defic_arm.controllers.motion.MotionGains`),
+            used when the task controls its motion; default gains if ``None``.
+        torque_limit, anti_windup: As :class:`~defic_arm.controllers.base.Controller`.
     """
 
     name = "defic"
@@ -52,15 +64,18 @@ class DEFIC(Controller):
     def __init__(
         self,
         robot: Robot,
-        target: ForceTarget,
+        target: ForceTarget | Task,
         *,
         dt: float,
         K_I: float,
         momentum: MomentumForm = "paper",
         inertia: InertiaModel = "full",
         coriolis: bool = True,
+        motion: MotionGains | None = None,
+        torque_limit: Any = None,
+        anti_windup: bool = True,
     ) -> None:
-        super().__init__(robot, target, dt=dt, K_I=K_I)
+        super().__init__(robot, target, dt=dt, K_I=K_I, torque_limit=torque_limit, anti_windup=anti_windup)
         self.momentum = choice("momentum", momentum, MOMENTUM_FORMS)
         self.inertia = choice("inertia", inertia, INERTIA_MODELS)
         self.coriolis = flag("coriolis", coriolis)
@@ -74,6 +89,10 @@ class DEFIC(Controller):
         # On a model whose inertia cannot change (prismatic joints only), C = 0: skip computing it.
         self._constant_inertia = all(is_prismatic(j) for j in robot.model.joints[1:])
         self._use_h = self.coriolis and not self._constant_inertia
+        self.motion: MotionImpedance | None = None
+        if self.task.motion:
+            self.motion = MotionImpedance(robot, self.task, motion or MotionGains(), self.dt)
+        self._z_motion = np.zeros(robot.nv)  # int(-J^T F - N^T tau_0) dt: the motion's part of the integral
 
     @property
     def _integral_gain(self) -> float:
@@ -81,9 +100,61 @@ class DEFIC(Controller):
 
     def _reset_own(self, q: np.ndarray, v: np.ndarray) -> None:
         self._z_h[:] = 0.0
+        self._z_motion[:] = 0.0
+        if self.motion is not None:
+            self.motion.reset(q)
 
     def _own_states(self) -> dict[str, np.ndarray]:
-        return {"z_momentum": self._z_h}
+        if self.motion is None:
+            return {"z_momentum": self._z_h}
+        return {"z_momentum": self._z_h, "z_motion": self._z_motion}
+
+    def _on_force(self, f_normal_measured: float, f_normal_desired: float) -> None:
+        if self.motion is not None:
+            self.motion.update_clock(self._k, f_normal_measured, f_normal_desired)
+
+    def reference_position(self) -> np.ndarray:
+        """The tip-centre position (3,) [m] the motion task steers to at the last tick (NaN without motion)."""
+        if self.motion is None or self.motion.reference is None:
+            return np.full(3, np.nan)
+        return self.motion.reference.position[self.motion.row(self._k - 1)]
+
+    def tool_axis(self) -> np.ndarray:
+        """The motion task's tool axis (3,) in the contact frame (``+z`` without one)."""
+        if self.motion is None or self.motion.reference is None:
+            return super().tool_axis()
+        return self.motion.reference.tool_axis
+
+    def timeline(self) -> dict[str, float | None]:
+        """The touch, and the path's start and end [s] in the last run (``None``: did not happen)."""
+        motion = self.motion
+        if motion is None or motion.touch is None:
+            return super().timeline()
+        assert motion.reference is not None and motion.path_start is not None
+        start = motion.path_start * self.dt
+        end = None
+        if motion.reference.path is not None:
+            end = start + motion.reference.path.duration
+        return {"touch_time": motion.touch * self.dt, "path_start_time": start, "path_end_time": end}
+
+    def _motion_torque(self, q: np.ndarray, v: np.ndarray, J: np.ndarray) -> np.ndarray | None:
+        """``-(J^T F + N^T tau_0)`` (nv,): the motion's part of ``w``; ``None`` without motion.
+
+        Needs ``self.robot.data.M`` from this tick's ``crba`` (:meth:`_momentum` computed it).
+        """
+        motion = self.motion
+        if motion is None:
+            return None
+        placement = self.robot.data.oMf[self.robot.frame_id]
+        F = motion.wrench(self._k, placement.translation, placement.rotation, J @ v, self.normal)
+        T = J.T @ F
+        if motion._use_posture:
+            M = symmetric_crba(self.robot.data.M)
+            null = motion.null_torque(q, v, np.diag(np.diag(M)) if self._diagonal else M, J)
+            if null is not None:
+                T += null
+        T *= -1.0
+        return T
 
     def _momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """``M_hat(q) v - int(h)`` (a fresh array); advances ``int(h)`` by ``dt``."""
@@ -104,8 +175,14 @@ class DEFIC(Controller):
     def _reference(self, q: np.ndarray, v: np.ndarray, J: np.ndarray, tau_des: np.ndarray) -> np.ndarray:
         s = self._momentum(q, v)
         s += self._z_force
+        T = self._motion_torque(q, v, J)
+        if T is not None:
+            s += self._z_motion
+            self._z_motion += self.dt * T
         s *= self.gain
         s += tau_des
+        if T is not None:
+            s += T
         return s
 
     @property
@@ -116,6 +193,8 @@ class DEFIC(Controller):
             out.update(inertia=self.inertia, coriolis=self.coriolis)
         if self.gamma is not None:
             out["gamma"] = self.gamma
+        if self.motion is not None:
+            out["motion"] = self.motion.describe()
         return out
 
 
@@ -131,7 +210,7 @@ class DEFICAuxiliary(DEFIC):
     def __init__(
         self,
         robot: Robot,
-        target: ForceTarget,
+        target: ForceTarget | Task,
         *,
         dt: float,
         K_I: float,
@@ -139,7 +218,31 @@ class DEFICAuxiliary(DEFIC):
         momentum: MomentumForm = "paper",
         inertia: InertiaModel = "full",
         coriolis: bool = True,
+        motion: MotionGains | None = None,
+        torque_limit: Any = None,
+        anti_windup: bool = True,
     ) -> None:
-        super().__init__(robot, target, dt=dt, K_I=K_I, momentum=momentum, inertia=inertia, coriolis=coriolis)
+        super().__init__(
+            robot,
+            target,
+            dt=dt,
+            K_I=K_I,
+            momentum=momentum,
+            inertia=inertia,
+            coriolis=coriolis,
+            motion=motion,
+            torque_limit=torque_limit,
+            anti_windup=anti_windup,
+        )
         self.gamma = positive("gamma", gamma)
-        self.gain = self.K_I + 1.0 / self.gamma**2
+        try:
+            gain = self.K_I + 1.0 / (self.gamma * self.gamma)
+        except ZeroDivisionError:
+            gain = math.inf
+        if not math.isfinite(gain) or gain * self.dt >= 2.0:
+            raise ConfigError(
+                f"gamma={self.gamma!r} gives DEFIC's gain K_I + 1/gamma^2 = {gain:.4g} 1/s, which the sampled observer "
+                f"S' = -K S cannot follow at dt={self.dt:g} s (K dt must be < 2): gamma must be > "
+                f"{1.0 / math.sqrt(max(2.0 / self.dt - self.K_I, 1e-300)):.4g}"
+            )
+        self.gain = gain

@@ -11,7 +11,7 @@ from defic_arm.controllers.base import gain_matrix
 from defic_arm.controllers.defic import DEFIC, InertiaModel, MomentumForm
 from defic_arm.errors import ConfigError
 from defic_arm.robot import Robot, symmetric_crba
-from defic_arm.target import ForceTarget
+from defic_arm.targets.force import ForceTarget
 from defic_arm.validation import choice
 
 DampingSpace = Literal["joint", "task"]
@@ -50,16 +50,6 @@ def mass_proportional_damping(robot: Robot, q: np.ndarray, time_constant: float 
     return np.diag(robot.mass_matrix(q)) / time_constant
 
 
-def null_space_projector(M: np.ndarray, J: np.ndarray) -> np.ndarray:
-    """Dynamically consistent null-space projector ``N = I - M^-1 J^T (J M^-1 J^T)^+ J`` (nv, nv).
-
-    Torques ``N^T tau0`` cause no acceleration of the contact frame: ``J M^-1 N^T = 0``.
-    """
-    Minv_JT = np.linalg.solve(M, J.T)  # (nv, 6)
-    Lam = np.linalg.pinv(J @ Minv_JT, rcond=1e-8, hermitian=True)
-    return np.eye(M.shape[0]) - Minv_JT @ Lam @ J
-
-
 class DEFICActiveDamping(DEFIC):
     """DEFIC whose target closed loop has a damper: (12) of the paper and its n-DOF form.
 
@@ -78,16 +68,14 @@ class DEFICActiveDamping(DEFIC):
     exactly (12)'s ``K_I b_hat (x - x0)``. ``damping="task"``: ``B = J^T B_x J`` with ``B_x`` (6, 6) at the
     contact frame (a scalar damps translation only), ``int(B qd)`` integrated online. On the rail both coincide.
 
-    ``null_damping`` adds ``B_N = N^T D N`` to ``B``, with the dynamically consistent null-space projector
-    ``N = I - M^-1 J^T Lambda J``, ``Lambda = (J M^-1 J^T)^+``: it damps the self-motion of a redundant arm
-    and, since ``J M^-1 N^T = 0``, exerts no force at the contact frame. It must sit inside the target
-    dynamics: a torque added outside the law would be rejected by DEFIC as a disturbance.
+    With a task that controls its motion, the motion's target dynamics (:mod:`defic_arm.controllers.motion`:
+    the tangent spring, the orientation, a redundant arm's posture in its null space) add to ``B qd`` the same
+    way, inside the law.
 
     Args:
         b_hat: Nominal damping [N s/m or N m s/rad]; in joint space ``"auto"`` for
             :func:`mass_proportional_damping` at the reset configuration.
         damping: ``"joint"`` (default) or ``"task"``.
-        null_damping: ``D``, scalar or (nv,) [N m s/rad]; 0 (default) for none.
     """
 
     name = "defic_ad"
@@ -95,23 +83,33 @@ class DEFICActiveDamping(DEFIC):
     def __init__(
         self,
         robot: Robot,
-        target: ForceTarget,
+        target: ForceTarget | Task,
         *,
         dt: float,
         K_I: float,
         b_hat: Any,
         damping: DampingSpace = "joint",
-        null_damping: Any = 0.0,
         momentum: MomentumForm = "paper",
         inertia: InertiaModel = "full",
         coriolis: bool = True,
+        motion: MotionGains | None = None,
+        torque_limit: Any = None,
+        anti_windup: bool = True,
     ) -> None:
-        super().__init__(robot, target, dt=dt, K_I=K_I, momentum=momentum, inertia=inertia, coriolis=coriolis)
+        super().__init__(
+            robot,
+            target,
+            dt=dt,
+            K_I=K_I,
+            momentum=momentum,
+            inertia=inertia,
+            coriolis=coriolis,
+            motion=motion,
+            torque_limit=torque_limit,
+            anti_windup=anti_windup,
+        )
         self.damping = choice("damping", damping, DAMPING_SPACES)
         self._b_hat_given = b_hat
-        self._null_given = null_damping
-        D = gain_matrix("null_damping", null_damping, robot.nv)
-        self._D_null = None if np.ndim(D) == 0 and D == 0 else (D * np.eye(robot.nv) if np.ndim(D) == 0 else D)
         if self.damping == "joint":
             if isinstance(b_hat, str) and b_hat == "auto":
                 b_hat_value = mass_proportional_damping(robot, robot.q_ref)
@@ -124,12 +122,10 @@ class DEFICActiveDamping(DEFIC):
         else:
             self._B_x = task_damping(b_hat)
         self._z_B = np.zeros(robot.nv)  # int(B qd), the state shown as z_damping
-        self._z_online = np.zeros(robot.nv)  # joint mode: the null-space part, integrated online
 
     def _reset_own(self, q: np.ndarray, v: np.ndarray) -> None:
         super()._reset_own(q, v)
         self._z_B[:] = 0.0
-        self._z_online[:] = 0.0
         if isinstance(self._b_hat_given, str):  # "auto": the inertia where the run starts
             self._B = np.diag(mass_proportional_damping(self.robot, np.asarray(q)))
 
@@ -137,32 +133,28 @@ class DEFICActiveDamping(DEFIC):
         return {**super()._own_states(), "z_damping": self._z_B}
 
     def _reference(self, q: np.ndarray, v: np.ndarray, J: np.ndarray, tau_des: np.ndarray) -> np.ndarray:
-        s = self._momentum(q, v)  # leaves M_hat(q) in self.robot.data.M
-        # B qd, and the part of int(B qd) that has no closed form and is integrated online
+        s = self._momentum(q, v)  # leaves M_hat(q) in self.robot.data.M, which the motion's null space needs
         if self.damping == "joint":
             Bv = self._B @ v
-            online = None
+            self._z_B[:] = self._B @ pin.difference(self.robot.model, self._q0, q)  # (12)'s b_hat (x - x0)
+            s += self._z_B
         else:
-            Bv = online = J.T @ (self._B_x @ (J @ v))
-        if self._D_null is not None:
-            M = symmetric_crba(self.robot.data.M)  # crba's, computed by _momentum at this q
-            N = null_space_projector(np.diag(np.diag(M)) if self._diagonal else M, J)  # the law's own inertia model
-            Bv_null = N.T @ (self._D_null @ (N @ v))
-            Bv = Bv + Bv_null
-            online = Bv_null if online is None else online + Bv_null
-        self._z_B[:] = self._z_online
-        if self.damping == "joint":
-            self._z_B += self._B @ pin.difference(self.robot.model, self._q0, q)  # (12)'s b_hat (x - x0)
-        if online is not None:
-            self._z_online += self.dt * online
+            Bv = J.T @ (self._B_x @ (J @ v))
+            s += self._z_B
+            self._z_B += self.dt * Bv  # int(B qd), online: no closed form in task space
+        T = self._motion_torque(q, v, J)
         s += self._z_force
-        s += self._z_B
+        if T is not None:
+            s += self._z_motion
+            self._z_motion += self.dt * T
         s *= self.gain
         s += tau_des
         s += Bv
+        if T is not None:
+            s += T
         return s
 
     @property
     def gains(self) -> dict[str, Any]:
-        """DEFIC's gains with ``b_hat``, ``damping`` and ``null_damping``."""
-        return {**super().gains, "b_hat": self._b_hat_given, "damping": self.damping, "null_damping": self._null_given}
+        """DEFIC's gains with ``b_hat`` and ``damping``."""
+        return {**super().gains, "b_hat": self._b_hat_given, "damping": self.damping}

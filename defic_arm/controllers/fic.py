@@ -8,7 +8,7 @@ import numpy as np
 
 from defic_arm.controllers.base import Controller, gain_matrix
 from defic_arm.robot import Robot
-from defic_arm.target import ForceTarget
+from defic_arm.targets.force import ForceTarget
 
 
 class FIC(Controller):
@@ -20,13 +20,23 @@ class FIC(Controller):
                \\qquad \\tau = -\\tau_{ref} + \\hat g(q)
 
     With ``K_V = K_I * m_hat`` on one DOF this is DEFIC (4), term for term. ``fic`` has ``K_V = 0``;
-    :class:`FICActiveDamping` (``fic_ad``) takes it.
+    :class:`FICActiveDamping` (``fic_ad``) takes it. FIC has no target dynamics of its own (it regulates the
+    force error alone): a task's motion subspace is not controlled by it, only its force profile is followed.
     """
 
     name = "fic"
 
-    def __init__(self, robot: Robot, target: ForceTarget, *, dt: float, K_I: float) -> None:
-        super().__init__(robot, target, dt=dt, K_I=K_I)
+    def __init__(
+        self,
+        robot: Robot,
+        target: ForceTarget | Task,
+        *,
+        dt: float,
+        K_I: float,
+        torque_limit: Any = None,
+        anti_windup: bool = True,
+    ) -> None:
+        super().__init__(robot, target, dt=dt, K_I=K_I, torque_limit=torque_limit, anti_windup=anti_windup)
         self._K_V_given: Any = 0.0
         self.K_V: np.ndarray | float = 0.0
 
@@ -46,8 +56,18 @@ class FICActiveDamping(FIC):
 
     name = "fic_ad"
 
-    def __init__(self, robot: Robot, target: ForceTarget, *, dt: float, K_I: float, K_V: Any) -> None:
-        super().__init__(robot, target, dt=dt, K_I=K_I)
+    def __init__(
+        self,
+        robot: Robot,
+        target: ForceTarget | Task,
+        *,
+        dt: float,
+        K_I: float,
+        K_V: Any,
+        torque_limit: Any = None,
+        anti_windup: bool = True,
+    ) -> None:
+        super().__init__(robot, target, dt=dt, K_I=K_I, torque_limit=torque_limit, anti_windup=anti_windup)
         self._K_V_given = K_V
         self.K_V = gain_matrix("K_V", K_V, robot.nv)
 
