@@ -1,4 +1,10 @@
-"""The ``defic-arm`` command line: it parses arguments and calls the package, nothing more."""
+"""The ``defic-arm`` command line: it parses arguments and calls the package, nothing more.
+
+Exit status: 0 for a run that did what the physics says (``settled``, ``not settled``, ``bouncing``,
+``completed``), 1 for a diverged run, 2 for a user error (a bad value, a file that cannot be read or
+written: the message names it, and nothing was simulated), 3 for a run that reached a joint limit, 4 for a
+tool that lost contact, 5 for a tool that never touched, 130 for Ctrl-C (:mod:`defic_arm.outcome`).
+"""
 
 from __future__ import annotations
 
@@ -19,51 +25,78 @@ def main(argv: list[str] | None = None) -> int:
     except DeficArmError as err:
         print(f"defic-arm: error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("defic-arm: interrupted", file=sys.stderr)
+        return 130
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}") from err
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {value}")
+    return value
 
 
 def _parser() -> argparse.ArgumentParser:
+    from defic_arm import __version__
+    from defic_arm.controllers import CONTROLLERS
+    from defic_arm.run import FIGURE_FORMATS
+    from defic_arm.scenario import shipped_scenarios
+
+    try:
+        shipped = ", ".join(shipped_scenarios())
+    except DeficArmError:  # an incomplete installation: say so when a scenario is asked for, not here
+        shipped = "none found"
+    laws = ", ".join(CONTROLLERS)
     parser = argparse.ArgumentParser(prog="defic-arm", description="DEFIC force control on Pinocchio robot models.")
+    parser.add_argument("--version", action="version", version=f"defic-arm {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("simulate", help="run a scenario, write trajectory.npz, summary.json and plots")
-    p.add_argument(
-        "scenario", nargs="?", help="a scenario TOML file, or the name of one in robots/ (rail_1dof, panda_wall)"
-    )
+    p = sub.add_parser("simulate", help="run a scenario, write run.npz, summary.json, plots (and run.html)")
+    p.add_argument("scenario", nargs="?", help=f"a scenario TOML file, or the name of a shipped one: {shipped}")
     p.add_argument("--robot", help="instead of a scenario: any example-robot-data name or URDF path")
     p.add_argument("--frame", help="with --robot: the contact frame (default: the package's tool-frame rule)")
-    p.add_argument("--force", type=float, default=10.0, help="with --robot: pushing force [N] (default 10)")
+    p.add_argument("--force", type=float, help="with --robot: pushing force [N] (default 10)")
     p.add_argument("--direction", help="with --robot: x,y,z from the tool to the surface (default: a table below)")
-    p.add_argument(
-        "--controller", help="law to run instead of the scenario's (fic, fic_ad, defic, defic_aux, defic_ad)"
-    )
+    p.add_argument("--controller", help=f"law to run instead of the scenario's: {laws}")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a setting")
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--html", action="store_true", help="also write a self-contained meshcat animation, run.html")
-    p.add_argument("--csv", action="store_true", help="also write trajectory.csv")
+    p.add_argument("--html", action="store_true", help="also write the self-contained meshcat page, run.html")
+    p.add_argument("--csv", action="store_true", help="also write run.csv")
+    p.add_argument(
+        "--format", action="append", choices=FIGURE_FORMATS, help="figure format(s) of the run's plot (default png)"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     p.set_defaults(func=_simulate)
 
-    p = sub.add_parser("paper", help="reproduce the paper's Fig. 5 or Fig. 6 on the 1-DOF rail")
-    p.add_argument("--figure", type=int, required=True, choices=(5, 6))
+    p = sub.add_parser("paper", help="reproduce the paper's Fig. 5 or Fig. 6 on the 1-DOF rail, with Table I")
+    p.add_argument(
+        "--figure", type=int, required=True, choices=(5, 6), help="5: FIC vs DEFIC; 6: DEFIC without and with (12)"
+    )
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a setting")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_paper)
 
-    p = sub.add_parser("demo", help="the main job: the paper's figures and a Panda pushing on a wall")
+    p = sub.add_parser("demo", help="the main job: the paper's figures, a Panda pushing on a wall and polishing")
     p.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_demo)
 
     p = sub.add_parser("bench", help="cost of one closed-loop tick on the Panda beside the Pinocchio calls it makes")
-    p.add_argument("--ticks", type=int, default=3000, help="ticks timed per repeat (default 3000)")
-    p.add_argument("--repeats", type=int, default=5, help="repeats; medians are reported (default 5)")
+    p.add_argument("--ticks", type=_positive_int, default=3000, help="ticks timed per repeat (default 3000)")
+    p.add_argument("--repeats", type=_positive_int, default=5, help="repeats; medians are reported (default 5)")
+    p.add_argument("--json", action="store_true", help="print the report as JSON instead of a table")
     p.set_defaults(func=_bench)
 
-    p = sub.add_parser("view", help="write the meshcat animation (self-contained HTML) of a saved trajectory")
-    p.add_argument("trajectory", help="a trajectory.npz written by simulate, paper or demo")
-    p.add_argument("--out", help="HTML file to write (default: the trajectory's path with .html)")
+    p = sub.add_parser("view", help="write the meshcat page (self-contained HTML) of a saved trajectory")
+    p.add_argument("trajectory", help="a .npz trajectory written by simulate (run.npz), paper or demo")
+    p.add_argument("--out", help="HTML file to write (default: the trajectory's path with .html: run.html)")
     p.add_argument("--live", action="store_true", help="also serve it in a live meshcat viewer (Ctrl-C to stop)")
+    p.add_argument("--host", default="127.0.0.1", help="with --live: the address to serve on (default: loopback)")
     p.set_defaults(func=_view)
 
     p = sub.add_parser("robots", help="list the robots that can be loaded and the contact frame each would use")
@@ -87,8 +120,19 @@ def _simulate(args: argparse.Namespace) -> int:
             except ValueError as err:
                 raise ConfigError(f"--direction takes x,y,z, got {args.direction!r}") from err
         scenario = Scenario.for_robot(
-            args.robot, frame=args.frame, force=args.force, direction=direction, overrides=args.set
+            args.robot,
+            frame=args.frame,
+            force=10.0 if args.force is None else args.force,
+            direction=direction,
+            overrides=args.set,
         )
+    else:
+        given = [f"--{n}" for n in ("frame", "force", "direction") if getattr(args, n) is not None]
+        if given:
+            raise ConfigError(
+                f"{', '.join(given)} only go with --robot; with a scenario, set them in the file or with --set "
+                "(robot.frame, task.force, surface.direction)"
+            )
     result = run_scenario(
         scenario,
         args.out,
@@ -96,19 +140,26 @@ def _simulate(args: argparse.Namespace) -> int:
         overrides=None if args.robot else args.set,
         html=args.html,
         csv=args.csv,
+        formats=tuple(args.format or ["png"]),
         progress=not args.quiet,
     )
     if not args.quiet:
         print(result.table())
         print(f"wrote {', '.join(str(p) for p in result.files)}")
-    return 1 if result.diverged else 0
+    elif result.exit_status:
+        print(f"defic-arm: outcome {result.outcome}" + (f": {result.message}" if result.message else ""), file=sys.stderr)
+    return result.exit_status
 
 
 def _paper(args: argparse.Namespace) -> int:
-    from defic_arm.paper import write_figure
+    from defic_arm.files import check_output_folder
+    from defic_arm.paper import report, run_figure, write_figure
 
-    paths = write_figure(args.figure, args.out, args.set)
+    check_output_folder(args.out)  # before the runs
+    curves = run_figure(args.figure, args.set)
+    paths = write_figure(args.figure, args.out, curves=curves)
     if not args.quiet:
+        print(report(args.figure, curves))
         print(f"wrote {', '.join(str(p) for p in paths)}")
     return 0
 
@@ -128,8 +179,7 @@ def _bench(args: argparse.Namespace) -> int:
     from defic_arm.bench import run_benchmark
 
     report = run_benchmark(ticks=args.ticks, repeats=args.repeats)
-    print(report.table())
-    print(json.dumps(report.to_dict(), indent=2))
+    print(json.dumps(report.to_dict(), indent=2) if args.json else report.table())
     return 0
 
 
@@ -139,18 +189,11 @@ def _view(args: argparse.Namespace) -> int:
     path = view(args.trajectory, args.out)
     print(f"wrote {path} (open it in a browser: no server needed)")
     if args.live:
-        import time
-
         from defic_arm.trajectory import Trajectory
-        from defic_arm.viz import show
+        from defic_arm.viz.live import serve_forever
 
         traj = Trajectory.load(args.trajectory)
-        show(robot_of(traj), traj, open_browser=False)
-        try:
-            while True:
-                time.sleep(1.0)
-        except KeyboardInterrupt:
-            pass
+        serve_forever(robot_of(traj), traj, host=args.host)
     return 0
 
 

@@ -46,6 +46,7 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) -
             yield fh
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; a saved file has the usual permissions
         os.replace(tmp, path)
     except BaseException as err:
         with contextlib.suppress(OSError):
@@ -53,6 +54,12 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) -
         if isinstance(err, OSError):
             raise DeficArmError(f"cannot write {str(path)!r}: {err.strerror or err}") from err
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def strict(obj: Any) -> Any:

@@ -104,12 +104,20 @@ def run_figure(figure: int, overrides: list[str] | None = None) -> dict[str, Tra
     return {name: run_rail(name, overrides) for name in FIGURES[figure]}
 
 
-def write_figure(figure: int, out: str | os.PathLike[str], overrides: list[str] | None = None) -> list[Path]:
-    """Run a figure's curves, write ``OUT/<controller>.npz`` for each and ``OUT/fig<N>.png``; return the paths."""
+def write_figure(
+    figure: int,
+    out: str | os.PathLike[str],
+    overrides: list[str] | None = None,
+    curves: dict[str, Trajectory] | None = None,
+) -> list[Path]:
+    """Write ``OUT/<controller>.npz`` for each curve of a figure and ``OUT/fig<N>.png``; return the paths.
+
+    The curves are run (with ``overrides``) unless given.
+    """
     from defic_arm.viz.plots import plot_paper_figure, save_figure
 
     out = check_output_folder(out)
-    curves = run_figure(figure, overrides)
+    curves = curves if curves is not None else run_figure(figure, overrides)
     paths = [traj.save(out / f"{name}.npz") for name, traj in curves.items()]
     paths.append(save_figure(plot_paper_figure(curves, title=_TITLES[figure]), out / f"fig{figure}.png"))
     return paths
@@ -119,3 +127,52 @@ _TITLES = {
     5: "Fig. 5: force integral control (2) vs DEFIC (4)",
     6: "Fig. 6: DEFIC (4) without and with active damping (12)",
 }
+
+
+def comparison(curves: dict[str, Trajectory], p: TableI = TableI()) -> list[tuple[str, float, float | None]]:
+    """Table I's predictions beside the simulation, for the laws among ``curves``: ``(quantity, closed form, run)``."""
+    from defic_arm.analysis import free_acceleration, summarize
+
+    cf = closed_form(p)
+    rows: list[tuple[str, float, float | None]] = []
+    if "defic" in curves:
+        d = curves["defic"]
+        s = summarize(d)
+        accel = free_acceleration(d, 0.1, 0.7)
+        rows += [
+            ("DEFIC free-motion acceleration [m/s^2]", cf.defic_acceleration, float(accel.mean()) if accel.size else None),
+            ("DEFIC impact time [s]", cf.defic_impact_time, s.impact_time),
+            ("DEFIC impact speed [m/s]", cf.defic_impact_speed, s.impact_speed),
+            ("DEFIC final contact force [N]", abs(p.f_des), s.final_force),
+        ]
+    if "defic_ad" in curves:
+        s = summarize(curves["defic_ad"])
+        rows += [
+            ("DEFIC + active damping impact speed (terminal velocity) [m/s]", cf.ad_terminal_velocity, s.impact_speed),
+            ("DEFIC + active damping impact time [s]", cf.ad_impact_time, s.impact_time),
+            ("DEFIC + active damping final contact force [N]", abs(p.f_des), s.final_force),
+        ]
+    if "fic" in curves:
+        s = summarize(curves["fic"])
+        rows += [
+            ("FIC impact time [s]", cf.fic_impact_time, s.impact_time),
+            ("FIC impact speed [m/s]", cf.fic_impact_speed, s.impact_speed),
+        ]
+    return rows
+
+
+def report(figure: int, curves: dict[str, Trajectory]) -> str:
+    """The closed-form numbers beside the simulated ones, as an aligned table (what ``defic-arm paper`` prints)."""
+    rows = comparison(curves)
+    width = max(len(r[0]) for r in rows)
+    p = TableI()
+    table = f"m = m_hat = {p.m_hat:g} kg, K_I = {p.K_I:g} 1/s, f_des = {p.f_des:g} N, gap {p.gap:g} m, dT = {p.dT * 1e3:g} ms"
+    lines = [_TITLES[figure], f"Table I ({table}): closed form beside simulation", ""]
+    lines.append(f"{'quantity':<{width}}  {'closed form':>11}  {'simulated':>9}")
+    for name, analytic, simulated in rows:
+        sim = "-" if simulated is None else f"{simulated:9.4f}"
+        lines.append(f"{name:<{width}}  {analytic:11.4f}  {sim:>9}")
+    for name, traj in curves.items():
+        if "diverged_at" in traj.meta:
+            lines.append(f"{name}: thrown off the wall, the run stopped at {traj.meta['diverged_at']:.3f} s")
+    return "\n".join(lines)

@@ -3,7 +3,8 @@
 The rules, in order:
 
 1. **Posture.** The robot's reference posture (the SRDF's, else neutral) if its tool is well clear of
-   singularities: the smallest singular value of the tool's translational Jacobian is at least
+   singularities: the smallest singular value of the tool's Jacobian (the whole 6-row Jacobian on an arm of 6
+   joints or more, which must hold the tool's orientation too; its translational rows otherwise) is at least
    :data:`CLEAR_RATIO` of the best one found among :data:`N_CANDIDATES` seeded random postures within the
    joint limits. Otherwise the best of those candidates. Same robot, same posture: the search is seeded.
 2. **Direction.** The surface lies along the given direction from the tool (default: below it, ``-z``, a
@@ -29,6 +30,9 @@ MAX_APPARENT_MASS = 20.0
 FALLBACK_DIRECTIONS = ((0, 0, -1), (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1))
 _SEED = 20240601
 
+#: Candidates keep this fraction of each joint's range away from its limits.
+LIMIT_MARGIN = 0.15
+
 
 @dataclass(frozen=True)
 class Posture:
@@ -38,7 +42,7 @@ class Posture:
         q: Configuration (nq,).
         direction: Unit direction (3,) from the tool to the surface.
         source: ``"reference"`` or ``"search"``.
-        sigma_min: Smallest singular value of the tool's translational Jacobian at ``q`` [m/rad].
+        sigma_min: The smallest singular value that the rule compares (module docstring).
     """
 
     q: np.ndarray
@@ -48,8 +52,12 @@ class Posture:
 
 
 def _sigma_min(robot: Robot, q: np.ndarray) -> float:
-    J = robot.frame_jacobian(q)[:3]
-    return float(np.linalg.svd(J, compute_uv=False)[min(3, robot.nv) - 1])
+    """The smallest singular value that matters: of the whole Jacobian on an arm of 6 joints or more (it must
+    hold the tool's orientation too), else of its translational rows."""
+    J = robot.frame_jacobian(q)
+    if robot.nv >= 6:
+        return float(np.linalg.svd(J, compute_uv=False)[5])
+    return float(np.linalg.svd(J[:3], compute_uv=False)[min(3, robot.nv) - 1])
 
 
 def _inverse_mass(robot: Robot, q: np.ndarray, direction: np.ndarray) -> float:
@@ -66,7 +74,7 @@ def _candidates(robot: Robot, n: int) -> list[np.ndarray]:
     out = []
     for _ in range(n):
         # pin.randomConfiguration draws from Pinocchio's own generator: draw the coordinates here, seeded
-        u = rng.uniform(size=model.nq)
+        u = rng.uniform(LIMIT_MARGIN, 1.0 - LIMIT_MARGIN, size=model.nq)  # clear of the joint limits
         q = lo + u * (hi - lo)
         out.append(pin.normalize(model, q))
     return out

@@ -291,7 +291,7 @@ class Robot:
             model = pin.buildReducedModel(full, ids, q_full) if ids else full
         except (RuntimeError, ValueError) as err:
             raise RobotLoadError(f"cannot lock joints {names} of {source.urdf!r}: {err}") from err
-        q_ref = _reduce_configuration(full, model, q_full)
+        q_ref = wrap_into_limits(model, _reduce_configuration(full, model, q_full))
         model.name = source.name or Path(source.urdf).stem
         return cls(
             model,
@@ -488,6 +488,27 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot({self.model.name!r}, nq={self.nq}, nv={self.nv}, frame={self.frame_name!r})"
+
+
+def wrap_into_limits(model: pin.Model, q: np.ndarray) -> np.ndarray:
+    """``q`` with each revolute joint's angle moved by whole turns into its URDF limits where that is possible.
+
+    An SRDF may give an angle outside the URDF's range that is the same posture a turn away (Kinova's
+    ``-pi/2`` for a joint limited to ``[0.33, 5.95]``).
+    """
+    q = np.array(q, dtype=float)
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        if joint.nq != 1 or is_prismatic(joint):
+            continue
+        i = joint.idx_q
+        lo, hi = model.lowerPositionLimit[i], model.upperPositionLimit[i]
+        if not (np.isfinite(lo) and np.isfinite(hi)) or lo <= q[i] <= hi:
+            continue
+        turns = np.ceil((lo - q[i]) / (2 * np.pi)) if q[i] < lo else -np.ceil((q[i] - hi) / (2 * np.pi))
+        if lo <= q[i] + 2 * np.pi * turns <= hi:
+            q[i] += 2 * np.pi * turns
+    return q
 
 
 def _reduce_configuration(full: pin.Model, reduced: pin.Model, q_full: np.ndarray) -> np.ndarray:

@@ -228,7 +228,7 @@ class TaskSection:
     force: float | None = 10.0
     profile: Mapping[str, Any] | None = None
     f_des: tuple[float, ...] | None = None
-    approach_speed: float | None = None
+    approach_speed: Any = None
     touch_threshold: float = 0.5
     dwell: float = 0.5
 
@@ -247,7 +247,8 @@ class TaskSection:
             object.__setattr__(self, "profile", dict(self.profile))
         if self.force is not None:
             object.__setattr__(self, "force", positive("task.force", self.force))
-        object.__setattr__(self, "approach_speed", _optional("task.approach_speed", self.approach_speed))
+        if not (isinstance(self.approach_speed, str) and self.approach_speed == "auto"):
+            object.__setattr__(self, "approach_speed", _optional("task.approach_speed", self.approach_speed))
         object.__setattr__(self, "touch_threshold", positive("task.touch_threshold", self.touch_threshold))
         object.__setattr__(self, "dwell", positive("task.dwell", self.dwell, allow_zero=True))
 

@@ -140,19 +140,20 @@ class DEFIC(Controller):
     def _motion_torque(self, q: np.ndarray, v: np.ndarray, J: np.ndarray) -> np.ndarray | None:
         """``-(J^T F + N^T tau_0)`` (nv,): the motion's part of ``w``; ``None`` without motion.
 
-        Needs ``self.robot.data.M`` from this tick's ``crba`` (:meth:`_momentum` computed it).
+        Needs ``self.robot.data.M`` from this tick's ``crba`` (:meth:`_momentum` computed it); the inertia at
+        the contact frame, ``Lambda = (J M^-1 J^T)^-1``, is the law's own model's (diagonal if so configured).
         """
         motion = self.motion
         if motion is None:
             return None
+        M = symmetric_crba(self.robot.data.M)
+        X = np.linalg.solve(np.diag(np.diag(M)) if self._diagonal else M, J.T)  # M^-1 J^T (nv, 6)
+        Lam = np.linalg.pinv(J @ X, rcond=1e-8, hermitian=True)
         placement = self.robot.data.oMf[self.robot.frame_id]
-        F = motion.wrench(self._k, placement.translation, placement.rotation, J @ v, self.normal)
+        F = motion.wrench(self._k, placement.translation, placement.rotation, J @ v, self.normal, Lam)
         T = J.T @ F
         if motion._use_posture:
-            M = symmetric_crba(self.robot.data.M)
-            null = motion.null_torque(q, v, np.diag(np.diag(M)) if self._diagonal else M, J)
-            if null is not None:
-                T += null
+            T += motion.null_torque(q, v, X, Lam, J)
         T *= -1.0
         return T
 
@@ -171,6 +172,7 @@ class DEFIC(Controller):
             else:
                 self._z_h += (C + C.T) @ (self._half_dt * v)  # dt/2 Mdot v
         return p
+
 
     def _reference(self, q: np.ndarray, v: np.ndarray, J: np.ndarray, tau_des: np.ndarray) -> np.ndarray:
         s = self._momentum(q, v)

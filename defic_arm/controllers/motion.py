@@ -22,25 +22,24 @@ task's references (:class:`~defic_arm.targets.task.TaskReference`), ``p, v, R, w
 - **normal** (force-controlled): ``n . F_v = -b_n n . v``: damping only, ``b_n = f / v_approach`` when the
   task sets an approach speed (so the free approach ends at ``v_approach``: (12) along ``n``), else none.
   In contact the loop along ``n`` is ``m_n xdd = f_ext,n - f_des,n - b_n xd`` against the surface;
-- **tangent plane**: ``P F_v = K_t P (c_d - p) + D_t P (v_d - v) + K_i P int(c_d - p) dt``: a spring-damper
-  to the path with an integral that takes out the friction's steady pull;
-- **orientation**: ``F_w = K_R log(R_d R^T) + D_R (w_d - w)`` (``"free"``: ``K_R = 0``);
+- **tangent plane and orientation** (the motion subspace): ``F_m = Lambda P_m a* + K_i P int(c_d - p) dt``,
+  with the commanded acceleration ``a* = [w_t^2 P (c_d - p) + 2 zeta_t w_t P (v_d - v);
+  w_r^2 log(R_d R^T) + 2 zeta_r w_r (w_d - w)]`` (no normal row: ``P_m`` zeroes it), ``Lambda = (J M^-1 J^T)^-1``
+  the nominal model's inertia at the contact frame, computed at every tick: the motion subspace then moves
+  as ``xdd = a*`` and the normal sees none of it (operational-space decoupling), every direction at its own
+  natural frequency whatever the arm's inertia. The integral takes out the friction's steady pull and acts as
+  a force in the tangent plane (``K_i = P Lambda_v P w_t^2 / T_i`` at the start); ``"free"`` orientation sets
+  ``w_r = 0`` in the spring (damped only), as does an arm whose Jacobian has rank below 6;
 - **null space** (redundant arms): ``tau_0 = K_N (q_p - q) - D_N qd``, projected by the dynamically
   consistent ``N = I - M^-1 J^T (J M^-1 J^T)^-1 J``, for which ``J M^-1 N^T = 0``: it moves no part of the
   contact frame, so it never disturbs the force.
 
-In steady state every term but the force error vanishes (``F`` has no component along ``n``, and
-``range(N^T)`` meets ``range(J^T)`` only at 0), so the normal force settles at ``f_des`` exactly; the
-tangent spring and the orientation spring bring the tool to the path and to ``R_d``, the dampers bring every
-joint to rest.
+At rest every motion term vanishes (a point contact exerts no moment and regularised friction none at rest,
+so nothing holds the tool off its references; ``range(N^T)`` meets ``range(J^T)`` only at 0), so the normal
+force settles at ``f_des`` exactly, the tool at the path and at ``R_d``, and every joint comes to rest.
 
-Gains are set as natural frequencies and damping ratios (:class:`MotionGains`), turned into stiffness and
-damping matrices with the nominal model's apparent inertia at the start, ``K = w^2 Lambda``,
-``D = 2 zeta w Lambda`` (``Lambda`` the translational block projected on the tangent plane, or the rotational
-block: :func:`apparent_inertias`), so that every axis gets the same natural frequency whatever its inertia and
-one setting serves a 1 kg and a 30 kg arm. An arm whose contact-frame Jacobian has rank below 6 cannot
-hold every orientation while it presses: its orientation is then damped only (``K_R = 0``), so the
-force still settles exactly.
+Gains are natural frequencies and damping ratios (:class:`MotionGains`): with the decoupling they are the
+closed loop's own, on every arm, and one setting serves a 1 kg and a 30 kg arm.
 """
 
 from __future__ import annotations
@@ -78,10 +77,10 @@ class MotionGains:
         posture_damping: Its damping ratio.
     """
 
-    translation_frequency: float = 80.0
+    translation_frequency: float = 120.0
     translation_damping: float = 1.0
     translation_integral: float = 0.1
-    rotation_frequency: float = 40.0
+    rotation_frequency: float = 80.0
     rotation_damping: float = 1.0
     posture_frequency: float = 10.0
     posture_damping: float = 1.0
@@ -105,18 +104,6 @@ def null_space_projector(M: np.ndarray, J: np.ndarray) -> np.ndarray:
     return np.eye(M.shape[0]) - Minv_JT @ Lam @ J
 
 
-def apparent_inertias(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Translational and rotational blocks (3, 3) of the contact frame's apparent inertia ``(J M^-1 J^T)^+``.
-
-    The blocks of the whole 6-D inertia: the inertia along the translations with the rotations held, and
-    about the rotations with the translations held, as they are once the tool presses and every direction
-    has its spring.
-    """
-    J = robot.frame_jacobian(q)
-    Lam = np.linalg.pinv(J @ np.linalg.solve(robot.mass_matrix(q), J.T), rcond=1e-8, hermitian=True)
-    return Lam[:3, :3], Lam[3:, 3:]
-
-
 class MotionImpedance:
     """The motion subspace's target dynamics for one law: built on the nominal robot, reset at each run.
 
@@ -125,9 +112,9 @@ class MotionImpedance:
 
     Attributes:
         reference: The task laid out for this run (after :meth:`reset`).
-        K_t, D_t, K_i: Tangent stiffness (3, 3) [N/m], damping [N s/m], integral gain [N/(m s)] (``None``: none).
-        K_R, D_R: Orientation stiffness (3, 3) [N m/rad] (``None``: damped only) and damping [N m s/rad].
+        K_i: Integral gain (3, 3) [N/(m s)] on the tangent error (``None``: none).
         b_n: Damping along the normal [N s/m] (0: none).
+        hold_orientation: Whether the orientation has a spring (else it is damped only).
         path_start: Control tick at which the path starts (``None`` until the touch).
     """
 
@@ -145,24 +132,9 @@ class MotionImpedance:
         self._use_posture = task.posture and self._redundant
 
     def reset(self, q: np.ndarray) -> None:
-        """Lay the task out from ``q`` and size the gains with the apparent inertias there."""
+        """Lay the task out from ``q`` and set the gains (the integral's with the tangent inertia there)."""
         task, g, robot = self.task, self.gains, self.robot
         self.reference = ref = task.reference(robot, q, self.dt)
-        lin, ang = apparent_inertias(robot, q)
-        n = ref.frame.normal
-        P = np.eye(3) - np.outer(n, n)
-        tangent = P @ lin @ P
-        m_n = float(n @ lin @ n)
-        self.mass_tangent, self.mass_normal = float(np.trace(tangent)) / 2.0, m_n
-        self.inertia_rotation = float(np.trace(ang)) / 3.0
-        w, zeta = g.translation_frequency, g.translation_damping
-        self.K_t, self.D_t = w * w * tangent, 2.0 * zeta * w * tangent
-        self.K_i = self.K_t / g.translation_integral if g.translation_integral > 0 else None
-        rank = int(np.linalg.matrix_rank(robot.frame_jacobian(q), tol=1e-6))
-        hold_orientation = task.orientation != "free" and rank == 6
-        w, zeta = g.rotation_frequency, g.rotation_damping
-        self.K_R = w * w * ang if hold_orientation else None
-        self.D_R = 2.0 * zeta * w * ang
         for name, w, zeta in (
             ("translation", g.translation_frequency, g.translation_damping),
             ("rotation", g.rotation_frequency, g.rotation_damping),
@@ -173,15 +145,33 @@ class MotionImpedance:
                     f"motion.{name}_frequency={w:g} rad/s (damping ratio {zeta:g}) is too high for a {self.dt:g} s "
                     f"control period: w dt must be <= {MAX_FREQUENCY_STEP:g} and 2 zeta w dt <= {MAX_DAMPING_STEP:g}"
                 )
+        J = robot.frame_jacobian(q)
+        rank = int(np.linalg.matrix_rank(J, tol=1e-6))
+        self.hold_orientation = task.orientation != "free" and rank == 6
+        w_t, w_r = g.translation_frequency, g.rotation_frequency
+        self._kp = np.array([w_t * w_t] * 3 + [w_r * w_r if self.hold_orientation else 0.0] * 3)
+        self._kd = np.array([2.0 * g.translation_damping * w_t] * 3 + [2.0 * g.rotation_damping * w_r] * 3)
+        n = ref.frame.normal
+        self.K_i = None
+        if g.translation_integral > 0:
+            Lam = np.linalg.pinv(J @ np.linalg.solve(robot.mass_matrix(q), J.T), rcond=1e-8, hermitian=True)
+            P = np.eye(3) - np.outer(n, n)
+            self.K_i = P @ Lam[:3, :3] @ P * (w_t * w_t / g.translation_integral)
+        self.mass_normal = m_n = robot.apparent_mass(q, n)
         self.b_n = 0.0
-        if task.approach_speed is not None:
-            self.b_n = task.nominal_force() / task.approach_speed
+        speed = task.approach_speed
+        if speed is not None:
+            if speed == "auto":
+                speed = auto_approach_speed(robot, q, n, task.nominal_force(), self.dt)
+            self.approach_speed = float(speed)
+            self.b_n = task.nominal_force() / self.approach_speed
             if self.b_n * self.dt > MAX_DAMPING_STEP * m_n:
                 raise ConfigError(
-                    f"approach_speed={task.approach_speed:g} m/s asks for a normal damping of {self.b_n:.4g} N s/m, "
+                    f"approach_speed={self.approach_speed:g} m/s asks for a normal damping of {self.b_n:.4g} N s/m, "
                     f"too much for the apparent mass {m_n:.3g} kg at a {self.dt:g} s control period (b dt / m must be "
                     f"<= {MAX_DAMPING_STEP:g}): approach_speed must be >= {task.nominal_force() * self.dt / m_n:.3g} m/s"
                 )
+        self._use_posture = task.posture and robot.nv > rank
         if self._use_posture:
             inertia = np.diag(robot.mass_matrix(q))
             self.K_N = inertia * g.posture_frequency**2
@@ -205,61 +195,84 @@ class MotionImpedance:
             self.touch = k
             self.path_start = k + self.reference.dwell_ticks
 
-    def wrench(self, k: int, p: np.ndarray, R: np.ndarray, twist: np.ndarray, n: np.ndarray) -> np.ndarray:
-        """``F`` (6,) [N, N m] at tick ``k`` for the tool at ``(p, R)`` with twist (6,) and surface normal ``n``."""
+    def wrench(
+        self, k: int, p: np.ndarray, R: np.ndarray, twist: np.ndarray, n: np.ndarray, Lam: np.ndarray
+    ) -> np.ndarray:
+        """``F`` (6,) [N, N m] at tick ``k`` for the tool at ``(p, R)``, twist (6,), surface normal ``n``.
+
+        ``Lam`` (6, 6) is the nominal model's inertia at the contact frame at this tick, ``(J M^-1 J^T)^-1``.
+        """
         ref = self.reference
         assert ref is not None
         i = self.row(k)
         v = twist[:3]
+        error = np.empty(6)
+        rate = np.empty(6)
         e = ref.position[i] - p
-        e -= (e @ n) * n
+        error[:3] = e - (e @ n) * n
         ev = ref.velocity[i] - v
-        ev -= (ev @ n) * n
-        force = self.K_t @ e + self.D_t @ ev
+        rate[:3] = ev - (ev @ n) * n
+        error[3:] = pin.log3(ref.rotation[i] @ R.T) if self.hold_orientation else 0.0
+        rate[3:] = ref.angular_velocity[i] - twist[3:]
+        accel = self._kp * error
+        accel += self._kd * rate  # a*: no normal row (error and rate have none)
+        out = Lam @ accel
+        force = out[:3]
         if self.K_i is not None:
             z = self.z_path
-            z += self.dt * e
+            z += self.dt * error[:3]
             pull = self.K_i @ z
             size = math.sqrt(pull @ pull)
             if size > self._limit:  # anti-windup: the integral's pull is bounded by the normal force
                 z *= self._limit / size
                 pull *= self._limit / size
+            pull -= (pull @ n) * n
             force += pull
-        force -= (force @ n) * n  # the spring acts in today's tangent plane, whatever the anchor's was
         if self.b_n:
             force -= self.b_n * (v @ n) * n
-        out = np.empty(6)
-        out[:3] = force
-        out[3:] = self.D_R @ (ref.angular_velocity[i] - twist[3:])
-        if self.K_R is not None:
-            out[3:] += self.K_R @ pin.log3(ref.rotation[i] @ R.T)
         return out
 
-    def null_torque(self, q: np.ndarray, v: np.ndarray, M: np.ndarray, J: np.ndarray) -> np.ndarray | None:
-        """``N^T tau_0`` (nv,) [N m] for the posture, or ``None`` when there is no null space to hold."""
-        if not self._use_posture:
-            return None
+    def null_torque(self, q: np.ndarray, v: np.ndarray, X: np.ndarray, Lam: np.ndarray, J: np.ndarray) -> np.ndarray:
+        """``N^T tau_0`` (nv,) [N m] for the posture, from ``X = M^-1 J^T`` (nv, 6) and ``Lam = (J X)^-1``."""
         ref = self.reference
         assert ref is not None
         tau0 = self.K_N * pin.difference(self.robot.model, q, ref.q_posture) - self.D_N * v
-        X = np.linalg.solve(M, J.T)  # M^-1 J^T (nv, 6)
-        try:
-            y = np.linalg.solve(J @ X, X.T @ tau0)
-        except np.linalg.LinAlgError:
-            y = np.linalg.lstsq(J @ X, X.T @ tau0, rcond=1e-8)[0]
-        return tau0 - J.T @ y
+        return tau0 - J.T @ (Lam @ (X.T @ tau0))
 
     def describe(self) -> dict[str, Any]:
         """The gains as set for this run (plain data)."""
         out: dict[str, Any] = self.gains.describe()
         if self.reference is not None:
-            out |= {
-                "b_n": self.b_n,
-                "mass_tangent": self.mass_tangent,
-                "mass_normal": self.mass_normal,
-                "inertia_rotation": self.inertia_rotation,
-            }
+            out |= {"b_n": self.b_n, "mass_normal": self.mass_normal, "hold_orientation": self.hold_orientation}
         return out
 
 
-__all__ = ["MAX_DAMPING_STEP", "MotionGains", "MotionImpedance", "apparent_inertias", "null_space_projector"]
+def auto_approach_speed(robot: Robot, q: np.ndarray, normal: np.ndarray, force: float, dt: float) -> float:
+    """An approach speed [m/s] that the arm can take and the law can damp: ``"auto"``.
+
+    :data:`AUTO_APPROACH_SPEED`, lowered so that no joint needs more than half its URDF velocity limit to move
+    the tool at that speed along the normal (``qd = J^+ n v``), and raised to at least ``2 f dt / m_n`` (so that
+    the damping ``f / v`` stays well inside the sampled loop's stability on a light arm).
+    """
+    J = robot.frame_jacobian(q)[:3]
+    qd = np.linalg.pinv(J, rcond=1e-8) @ normal  # joint speeds per m/s along the normal
+    vmax = np.array(robot.model.velocityLimit, dtype=float)
+    vmax[(vmax <= 0) | (vmax > 1e300)] = np.inf
+    with np.errstate(divide="ignore"):
+        bound = float(np.min(np.where(np.abs(qd) > 1e-12, 0.5 * vmax / np.abs(qd), np.inf)))
+    speed = min(AUTO_APPROACH_SPEED, bound)
+    return max(speed, 2.0 * force * dt / robot.apparent_mass(q, normal))
+
+
+#: The approach speed [m/s] that ``"auto"`` starts from.
+AUTO_APPROACH_SPEED = 0.05
+
+
+__all__ = [
+    "AUTO_APPROACH_SPEED",
+    "MAX_DAMPING_STEP",
+    "MotionGains",
+    "MotionImpedance",
+    "auto_approach_speed",
+    "null_space_projector",
+]

@@ -68,18 +68,13 @@ def frequency_response(K_I: float, omegas: list[float], periods: int = 4) -> lis
     for omega in omegas:
         settle = 8.0 / K_I  # transients of the observer: exp(-8)
         duration = settle + periods * 2 * np.pi / omega
-        ex = build(
-            rail_scenario(
-                [
-                    "surface.enabled=false",
-                    "task.f_des=[0.0, 0.0, 0.0]",
-                    f"controller.K_I={K_I}",
-                    "simulation.physics_dt=2e-4",
-                    "simulation.max_speed=1e3",
-                ]
-            ),
-            controller="defic",
+        scenario = rail_scenario().replace(
+            surface={"enabled": False},
+            task={"f_des": (0.0, 0.0, 0.0)},
+            controller={"K_I": float(K_I)},
+            simulation={"physics_dt": 2e-4, "max_speed": 1e3},
         )
+        ex = build(scenario, controller="defic")
         sim = Simulator(
             ex.plant,
             ex.controller,
@@ -126,7 +121,7 @@ class StepRejection:
 
 def step_rejection(K_I: float, step: float = 2.0, t_step: float = 2.5, duration: float = 3.5) -> StepRejection:
     """Run DEFIC with active damping on the rail, settled on the wall, and apply ``step`` N at ``t_step`` s."""
-    ex = build(rail_scenario([f"controller.K_I={K_I}"]), controller="defic_ad")
+    ex = build(rail_scenario().replace(controller={"K_I": float(K_I)}), controller="defic_ad")
     sim = Simulator(
         ex.plant,
         ex.controller,
@@ -145,5 +140,5 @@ def step_rejection(K_I: float, step: float = 2.0, t_step: float = 2.5, duration:
         step=step,
         peak_deviation=float(dev[after].max()),
         recovery_time=float(recovered),
-        predicted_recovery=float(np.log(step / (SETTLING_BAND * fd)) / K_I),
+        predicted_recovery=float(np.log(step / (SETTLING_BAND * fd[-1])) / K_I),
     )

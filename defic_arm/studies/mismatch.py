@@ -11,20 +11,21 @@ makes up for it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from defic_arm.analysis import summarize
 from defic_arm.errors import SimulationDivergedError
 from defic_arm.experiment import build
-from defic_arm.scenario import Scenario, shipped_scenario
+from defic_arm.scenario import load_scenario
 
-#: Each mismatch as scenario overrides.
-MISMATCHES: dict[str, list[str]] = {
-    "none": [],
-    "masses x0.7": ["nominal.mass_scale=0.7"],
-    "masses x1.4": ["nominal.mass_scale=1.4"],
-    "payload 1 kg": ["robot.payload_mass=1.0", "robot.payload_com=[0.0, 0.0, 0.05]"],
-    "diagonal inertia": ['controller.inertia="diagonal"'],
-    "no Coriolis": ["controller.coriolis=false"],
+#: Each mismatch as changes to the scenario, by section (:meth:`defic_arm.scenario.Scenario.replace`).
+MISMATCHES: dict[str, dict[str, dict[str, Any]]] = {
+    "none": {},
+    "masses x0.7": {"nominal": {"mass_scale": 0.7}},
+    "masses x1.4": {"nominal": {"mass_scale": 1.4}},
+    "payload 1 kg": {"robot": {"payload_mass": 1.0, "payload_com": (0.0, 0.0, 0.05)}},
+    "diagonal inertia": {"controller": {"inertia": "diagonal"}},
+    "no Coriolis": {"controller": {"coriolis": False}},
 }
 
 
@@ -52,12 +53,9 @@ class SweepPoint:
 def ki_sweep(mismatch: str, gains: list[float], duration: float = 2.0) -> list[SweepPoint]:
     """Run the Panda on its wall under one mismatch for each ``K_I``."""
     points = []
+    base = load_scenario("panda_wall").replace(simulation={"duration": duration}, **MISMATCHES[mismatch])
     for K_I in gains:
-        scenario = Scenario.from_file(
-            shipped_scenario("panda_wall"),
-            [*MISMATCHES[mismatch], f"controller.K_I={K_I}", f"simulation.duration={duration}"],
-        )
-        experiment = build(scenario, controller="defic_ad")
+        experiment = build(base.replace(controller={"K_I": float(K_I)}), controller="defic_ad")
         try:
             traj, diverged = experiment.run(), False
         except SimulationDivergedError as err:

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 from defic_arm.analysis import ResidualPhases, residual_phases, summarize
 from defic_arm.experiment import build
-from defic_arm.scenario import Scenario, shipped_scenario
+from defic_arm.scenario import load_scenario
 
 #: The shipped scenarios of arms.
 ARM_SCENARIOS = ("panda_wall", "ur5_table", "kinova_table", "xarm7_table")
@@ -43,9 +43,7 @@ def compare(scenarios: tuple[str, ...] = ARM_SCENARIOS, law: str = "defic") -> l
     rows = []
     for name in scenarios:
         for momentum in ("paper", "exact"):
-            ex = build(
-                Scenario.from_file(shipped_scenario(name), [f'controller.momentum="{momentum}"']), controller=law
-            )
+            ex = build(load_scenario(name).replace(controller={"momentum": momentum}), controller=law)
             traj = ex.run()
             rows.append(MomentumRow(name, momentum, residual_phases(ex.plant, traj), summarize(traj).final_force_error))
     return rows

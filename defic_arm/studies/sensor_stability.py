@@ -165,7 +165,7 @@ class StabilityLimit:
 
 def _experiment(K_I: float) -> Experiment:
     """The rail, pressing from zero gap, with DEFIC of gain ``K_I`` and an ideal sensor."""
-    return build(rail_scenario(["surface.gap=0.0", f"controller.K_I={K_I!r}"]), controller="defic")
+    return build(rail_scenario().replace(surface={"gap": 0.0}, controller={"K_I": float(K_I)}), controller="defic")
 
 
 def run_verdict(sensor: SensorSpec, K_I: float, criterion: StabilityCriterion = StabilityCriterion()) -> Verdict:
@@ -183,7 +183,7 @@ def run_verdict(sensor: SensorSpec, K_I: float, criterion: StabilityCriterion = 
         traj = sim.run(criterion.duration, ex.q0, meta={"study": "sensor_stability"})
     except SimulationDivergedError as err:
         return Verdict(K_I=K_I, stable=False, max_error=math.inf, diverged_at=err.time)
-    f_des = float(ex.controller.target.wrench[0])
+    f_des = _desired_force(ex)
     last = traj.t >= traj.t[-1] - criterion.window
     max_error = float(np.abs(traj.f_ext[last, 0] - f_des).max())
     return Verdict(K_I=K_I, stable=max_error <= criterion.band * abs(f_des), max_error=max_error)
@@ -279,7 +279,8 @@ class _RailLoop:
 
 def _rail_loop() -> _RailLoop:
     ex = _experiment(115.0)
-    sim, n = ex.simulator, ex.simulator.contact.plane.normal
+    sim = ex.simulator
+    n = sim.contact.surface.normal_at(ex.plant.frame_position(ex.q0))
     return _RailLoop(
         mass=float(ex.plant.apparent_mass(ex.q0, n)),
         mass_hat=float(ex.controller.robot.apparent_mass(ex.q0, n)),
@@ -288,8 +289,14 @@ def _rail_loop() -> _RailLoop:
         physics_dt=sim.physics_dt,
         substeps=sim.substeps,
         dt=sim.control_dt,
-        f_des=float(ex.controller.target.wrench[0]),
+        f_des=_desired_force(ex),
     )
+
+
+def _desired_force(ex: Experiment) -> float:
+    """The rail's desired contact force ``f_des`` along +x [N] (negative: the wall is at +x)."""
+    n = ex.simulator.contact.surface.normal_at(ex.plant.frame_position(ex.q0))
+    return float(ex.controller.task.nominal_force() * n[0])
 
 
 def _substep_map(loop: _RailLoop) -> tuple[np.ndarray, np.ndarray]:

@@ -6,7 +6,7 @@ it); then it lets go. Without anti-windup the force integral keeps integrating `
 held (``z_F`` reaches about ``-5 N s``), and after the release the saturated actuator drives the cart at
 twice the nominal acceleration until that integral unwinds: the approach overshoots the designed terminal
 velocity ``|f_des| / b_hat = 0.2 m/s``, reaching 0.71 m/s, and the impact is harder. With back-calculation
-(:meth:`defic_arm.controllers.base.Controller.set_torque_limit`) the state stays consistent with the applied
+(:class:`defic_arm.controllers.base.Controller`, ``anti_windup``) the state stays consistent with the applied
 torque, and the cart approaches at the designed speed.
 """
 
@@ -52,15 +52,14 @@ def _held(t: float) -> np.ndarray:
 
 def windup_run(anti_windup: bool, duration: float = 4.0) -> WindupRun:
     """Run the case with or without anti-windup."""
-    ex = build(rail_scenario(["simulation.max_speed=50"]), controller="defic_ad")
+    scenario = rail_scenario().replace(simulation={"max_speed": 50.0, "torque_limit": LIMIT, "anti_windup": anti_windup})
+    ex = build(scenario, controller="defic_ad")
     sim = Simulator(
         ex.plant,
         ex.controller,
         ex.simulator.contact,
         physics_dt=ex.simulator.physics_dt,
         disturbance=Disturbance(wrench=_held),
-        torque_limit=np.array([LIMIT]),
-        anti_windup=anti_windup,
         max_speed=50.0,
     )
     traj = sim.run(duration, meta={"study": "windup", "anti_windup": anti_windup})

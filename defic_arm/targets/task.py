@@ -61,7 +61,9 @@ class Task:
         force: The normal force profile ``f(t)`` [N] (a number is a constant).
         target: A fixed :class:`~defic_arm.targets.force.ForceTarget` instead of a surface task.
         tip_radius: Radius [m] of the tool's tip sphere (the path is traced for its centre).
-        approach_speed: Terminal speed [m/s] of the free approach along the normal; ``None``: no damping there.
+        approach_speed: Terminal speed [m/s] of the free approach along the normal, ``"auto"``
+            (:func:`~defic_arm.controllers.motion.auto_approach_speed`: within the joints' velocity limits), or
+            ``None``: no damping along the normal.
         path: The path in the tangent plane; ``None`` holds the touch point.
         speed: The speed profile along the path.
         heading: World direction (3,) of the path's first stroke (projected on the tangent plane).
@@ -78,7 +80,7 @@ class Task:
     force: ForceProfile | float | None = None
     target: ForceTarget | None = None
     tip_radius: float = 0.0
-    approach_speed: float | None = None
+    approach_speed: float | str | None = None
     path: PathSpec | None = None
     speed: SpeedProfile = field(default_factory=lambda: SpeedProfile(0.05, 0.5))
     heading: np.ndarray | None = None
@@ -101,7 +103,7 @@ class Task:
         else:
             object.__setattr__(self, "motion", False)
         object.__setattr__(self, "tip_radius", positive("tip radius", self.tip_radius, allow_zero=True))
-        if self.approach_speed is not None:
+        if self.approach_speed is not None and not (isinstance(self.approach_speed, str) and self.approach_speed == "auto"):
             object.__setattr__(self, "approach_speed", positive("approach_speed", self.approach_speed))
         if self.heading is not None:
             object.__setattr__(self, "heading", unit_vector("path heading", self.heading))

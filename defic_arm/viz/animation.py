@@ -132,9 +132,9 @@ def _frames(robot: Robot, trajectory: Trajectory, fps: float, force_scale: float
     visual_model = robot.visual_model
     anchors = trajectory.ee_pos[samples]
     arrows = {MEASURED_FORCE_NODE: _arrow_keys(anchors, trajectory.f_ext[samples, :3], force_scale)}
-    f_des = np.asarray(trajectory.f_des, dtype=float)[:3]
-    if np.linalg.norm(f_des) > 0:
-        arrows[DESIRED_FORCE_NODE] = _arrow_keys(anchors, np.tile(f_des, (len(samples), 1)), force_scale)
+    f_des = np.asarray(trajectory.f_des, dtype=float)[samples, :3]
+    if np.linalg.norm(f_des, axis=1).max() > 0:
+        arrows[DESIRED_FORCE_NODE] = _arrow_keys(anchors, f_des, force_scale)
     return _Frames(
         fps=fps,
         samples=samples,

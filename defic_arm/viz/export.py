@@ -5,11 +5,23 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from defic_arm.errors import DeficArmError
+from defic_arm.files import atomic_write
 from defic_arm.robot import Robot
 from defic_arm.trajectory import Trajectory
 from defic_arm.viz.recorder import _offline_visualizer
 from defic_arm.viz.scene import draw_scene
+
+
+def page_html(
+    robot: Robot, trajectory: Trajectory, *, fps: float = 30, force_scale: float = 0.01, play: bool = True
+) -> str:
+    """The run's animation as one self-contained HTML page (a string); see :func:`export_html`."""
+    vis = _offline_visualizer()
+    draw_scene(vis, robot, trajectory, fps=fps, force_scale=force_scale, play=play)
+    recorder = vis.window
+    controller = trajectory.meta.get("controller", "")
+    recorder.title = f"defic_arm: {robot.model.name}" + (f" ({controller})" if controller else "")
+    return str(vis.static_html())
 
 
 def export_html(
@@ -38,18 +50,11 @@ def export_html(
     Raises:
         ConfigError: Bad parameters, or a trajectory that does not fit the robot.
         RobotLoadError: The robot's meshes cannot be loaded or drawn.
-        DeficArmError: The file cannot be written.
+        DeficArmError: The file cannot be written (it is written atomically: never half a page).
 
     """
-    vis = _offline_visualizer()
-    draw_scene(vis, robot, trajectory, fps=fps, force_scale=force_scale, play=play)
-    recorder = vis.window
-    controller = trajectory.meta.get("controller", "")
-    recorder.title = f"defic_arm: {robot.model.name}" + (f" ({controller})" if controller else "")
+    page = page_html(robot, trajectory, fps=fps, force_scale=force_scale, play=play)
     path = Path(path)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(vis.static_html(), encoding="utf-8")
-    except OSError as err:
-        raise DeficArmError(f"cannot write the viewer page {str(path)!r}: {err}") from err
+    with atomic_write(path) as fh:
+        fh.write(page)
     return path

@@ -1,7 +1,7 @@
 """The scene of a run in meshcat: the robot's meshes, the contact surface, the tool's path, the arrows, the camera.
 
 The scene shows the robot's visual meshes, the contact surface, the tool's path, and two force arrows at
-the contact frame: the measured contact force ``f_ext[:, :3]`` (red) and the desired force ``f_des[:3]``
+the contact frame: the measured contact force ``f_ext[:, :3]`` (red) and the desired force ``f_des[:, :3]``
 (a wider translucent green sleeve). Both are the force **on the robot** (:mod:`defic_arm.conventions`) and
 are drawn as pushes on the tool: the arrow's tip is at the contact frame's origin ``ee_pos``, its tail behind
 the surface (seen through it), pointing along the surface's outward normal while the tool presses. An arrow
@@ -14,10 +14,12 @@ Scene paths, under meshcat's root ``/meshcat``:
 
 ========================  =============================================================================
 ``robot/visuals/<name>``  one node per visual geometry object (Pinocchio's naming)
-``surface``               a thin translucent slab whose face is the contact plane
+``surface``               the surface, translucent (a thin slab whose face is a plane; a sphere, cylinder,
+                          box or mesh as it is)
 ``forces/measured``       arrow of ``f_ext[:, :3]``; children ``shaft`` and ``head``
-``forces/desired``        arrow of ``f_des[:3]`` (drawn only if it is not zero)
-``tool_path``             line through ``ee_pos``
+``forces/desired``        arrow of ``f_des[:, :3]`` (drawn only if it is not zero)
+``tool_path``             line through ``ee_pos`` (the travelled path)
+``desired_path``          line through ``ref_pos`` (the desired path, when the task has one)
 ========================  =============================================================================
 """
 
@@ -32,6 +34,7 @@ import pinocchio as pin
 
 from defic_arm.errors import RobotLoadError
 from defic_arm.robot import Robot
+from defic_arm.surfaces import Box, Cylinder, Mesh, Plane, Sphere, surface_from_description
 from defic_arm.trajectory import Trajectory
 from defic_arm.viz.animation import (
     ARROW_HEAD_LENGTH,
@@ -46,6 +49,7 @@ from defic_arm.viz.animation import (
 
 SURFACE_NODE = "surface"
 TOOL_PATH_NODE = "tool_path"
+DESIRED_PATH_NODE = "desired_path"
 
 #: Side length [m] and thickness [m] of the slab that shows the contact surface.
 SURFACE_SIZE = 0.6
@@ -63,11 +67,13 @@ MEASURED_COLOR = 0xD62728
 DESIRED_COLOR = 0x2CA02C
 SURFACE_COLOR = 0xE8C98A
 TOOL_PATH_COLOR = 0xFF7F0E
+DESIRED_PATH_COLOR = 0x1F77B4
 
 #: Vertical field of view [deg] of meshcat's default camera.
 CAMERA_FOV_DEG = 75.0
 
 _Z_AXIS = np.array([0.0, 0.0, 1.0])
+_Y_AXIS = np.array([0.0, 1.0, 0.0])
 
 
 class _BaseAtOrigin(mg.Cylinder):
@@ -117,20 +123,33 @@ def _load_robot_meshes(vis: meshcat.Visualizer, robot: Robot, q: np.ndarray) -> 
 
 
 def _draw_surface(vis: meshcat.Visualizer, trajectory: Trajectory) -> None:
-    """Draw a translucent slab whose face is the contact plane, centred under the tool's mean position."""
-    normal = np.asarray(trajectory.surface_normal, dtype=float)
-    normal = normal / np.linalg.norm(normal)
-    point = np.asarray(trajectory.surface_point, dtype=float)
-    mean_tool = trajectory.ee_pos.mean(axis=0)
-    centre = mean_tool - ((mean_tool - point) @ normal) * normal  # the tool's projection on the plane
-    transform_slab_to_world = np.eye(4)
-    transform_slab_to_world[:3, :3] = pin.Quaternion.FromTwoVectors(_Z_AXIS, normal).toRotationMatrix()
-    transform_slab_to_world[:3, 3] = centre - 0.5 * SURFACE_THICKNESS * normal  # the slab lies behind the plane
-    vis.set_object(
-        mg.Box([SURFACE_SIZE, SURFACE_SIZE, SURFACE_THICKNESS]),
-        mg.MeshPhongMaterial(color=SURFACE_COLOR, opacity=SURFACE_OPACITY),
-    )
-    vis.set_transform(transform_slab_to_world)
+    """Draw the run's surface, translucent: a slab for a plane (centred under the tool's mean position), the
+    shape itself for a sphere, a cylinder (its drawn length), a box or a mesh."""
+    surface = surface_from_description(trajectory.meta["surface"])
+    material = mg.MeshPhongMaterial(color=SURFACE_COLOR, opacity=SURFACE_OPACITY)
+    transform = np.eye(4)
+    if isinstance(surface, Plane):
+        normal = surface.normal
+        mean_tool = trajectory.ee_pos.mean(axis=0)
+        centre = mean_tool - ((mean_tool - surface.point) @ normal) * normal  # the tool's projection on the plane
+        transform[:3, :3] = pin.Quaternion.FromTwoVectors(_Z_AXIS, normal).toRotationMatrix()
+        transform[:3, 3] = centre - 0.5 * SURFACE_THICKNESS * normal  # the slab lies behind the plane
+        vis.set_object(mg.Box([SURFACE_SIZE, SURFACE_SIZE, SURFACE_THICKNESS]), material)
+    elif isinstance(surface, Sphere):
+        transform[:3, 3] = surface.center
+        vis.set_object(mg.Sphere(surface.radius), material)
+    elif isinstance(surface, Cylinder):
+        transform[:3, :3] = pin.Quaternion.FromTwoVectors(_Y_AXIS, surface.axis).toRotationMatrix()  # along +y
+        transform[:3, 3] = surface.point
+        vis.set_object(mg.Cylinder(surface.length, surface.radius), material)
+    elif isinstance(surface, Box):
+        transform[:3, :3] = surface.rotation  # type: ignore[attr-defined]
+        transform[:3, 3] = surface.center
+        vis.set_object(mg.Box(surface.size.tolist()), material)
+    else:
+        assert isinstance(surface, Mesh)
+        vis.set_object(mg.TriangularMeshGeometry(surface.vertices, surface.triangles), material)
+    vis.set_transform(transform)
 
 
 def _bounding_spheres(visual_model: pin.GeometryModel) -> tuple[np.ndarray, np.ndarray]:
@@ -164,7 +183,7 @@ def _aim_camera(vis: meshcat.Visualizer, robot: Robot, trajectory: Trajectory, f
     radius = float(np.max(np.linalg.norm(centres - centre, axis=1) + radii)) + 0.05  # [m]
     direction = np.array([1.0, -1.0, 0.6])
     if trajectory.has_surface:
-        normal = np.asarray(trajectory.surface_normal, dtype=float)
+        normal = np.asarray(trajectory.normal[-1], dtype=float)
         side = np.cross(_Z_AXIS, normal)
         if np.linalg.norm(side) > 0.3:  # a wall: look along it from above, the arrows across the view
             direction = side / np.linalg.norm(side) + 0.15 * normal + 0.45 * _Z_AXIS
@@ -208,12 +227,16 @@ def draw_scene(
 
 def _draw(vis: meshcat.Visualizer, robot: Robot, trajectory: Trajectory, frames: _Frames, *, play: bool) -> None:
     _load_robot_meshes(vis, robot, trajectory.q[frames.samples[0]])
-    if trajectory.has_surface and np.all(np.isfinite(trajectory.surface_point)):
+    if trajectory.has_surface and "surface" in trajectory.meta:
         _draw_surface(vis[SURFACE_NODE], trajectory)
     if len(trajectory) > 1:
         points = np.asarray(trajectory.ee_pos, dtype=np.float32).T  # (3, N)
         material = mg.LineBasicMaterial(color=TOOL_PATH_COLOR)
         vis[TOOL_PATH_NODE].set_object(mg.Line(mg.PointsGeometry(points), material))
+        desired = trajectory.ref_pos[np.all(np.isfinite(trajectory.ref_pos), axis=1)]
+        if len(desired) > 1 and np.ptp(desired, axis=0).max() > 1e-4:  # a path, not a held point
+            line = mg.Line(mg.PointsGeometry(np.asarray(desired, dtype=np.float32).T), mg.LineBasicMaterial(color=DESIRED_PATH_COLOR))
+            vis[DESIRED_PATH_NODE].set_object(line)
     _draw_arrow(vis[MEASURED_FORCE_NODE], frames.arrows[MEASURED_FORCE_NODE], MEASURED_COLOR)
     if DESIRED_FORCE_NODE in frames.arrows:
         desired = frames.arrows[DESIRED_FORCE_NODE]
