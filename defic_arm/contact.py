@@ -108,6 +108,17 @@ class CompliantContact:
         """Largest physics step [s] accepted for this stiffness: ``MAX_OMEGA_DT * sqrt(m / k)``."""
         return MAX_OMEGA_DT * math.sqrt(apparent_mass / self.stiffness)
 
+    def max_physics_dt_friction(self, tangent_mass: float, normal_force: float) -> float:
+        """Largest physics step [s] that resolves the friction's slope near rest, ``mu f_n / v_eps``.
+
+        The regularised friction is a damper of that slope below the slip velocity; the semi-implicit step
+        keeps it stable and monotone while ``h slope / m_t <= 1`` (a light arm pressing hard needs small steps).
+        ``inf`` without friction.
+        """
+        if self.friction == 0.0 or normal_force <= 0.0:
+            return math.inf
+        return tangent_mass * self.slip_velocity / (self.friction * normal_force)
+
     def wrench(
         self, p: np.ndarray, pdot: np.ndarray, damping: float, omega: np.ndarray | None = None
     ) -> tuple[np.ndarray | None, np.ndarray]:

@@ -136,7 +136,8 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
     disturbance = Disturbance(wrench=dc.wrench, torque=dc.torque, viscous=dc.viscous, coulomb=dc.coulomb)
     physics_dt = sim.physics_dt
     if physics_dt == "auto":
-        physics_dt = _auto_physics_dt(plant, q0, contact, sim.control_dt, (dc.viscous, dc.coulomb))
+        force = _pressing_force(target)
+        physics_dt = _auto_physics_dt(plant, q0, contact, sim.control_dt, (dc.viscous, dc.coulomb), force)
     simulator = Simulator(
         plant,
         law,
@@ -176,14 +177,42 @@ def _check_cost(cost: Cost, max_steps: float, max_log_mb: float) -> None:
         )
 
 
+def _pressing_force(task: Task) -> float:
+    """The normal force [N] a task presses with (its largest in the first second; a fixed target's size)."""
+    if task.target is not None:
+        return float(np.linalg.norm(task.target.wrench[:3]))
+    return task.nominal_force()
+
+
+def tangent_mass(plant: Robot, q: np.ndarray, normal: np.ndarray) -> float:
+    """The smallest apparent mass [kg] of the contact frame along the tangent plane of ``normal``."""
+    other = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    t1 = np.cross(normal, other)
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(normal, t1)
+    masses = []
+    for t in (t1, t2):
+        try:
+            masses.append(plant.apparent_mass(q, t))
+        except ConfigError:  # the arm cannot move that way: no sliding there
+            continue
+    return min(masses) if masses else np.inf
+
+
 def _auto_physics_dt(
-    plant: Robot, q0: np.ndarray, contact: CompliantContact | None, control_dt: float, friction: tuple[Any, Any]
+    plant: Robot,
+    q0: np.ndarray,
+    contact: CompliantContact | None,
+    control_dt: float,
+    friction: tuple[Any, Any],
+    force: float = 0.0,
 ) -> float:
-    """The largest ``control_dt / n``, ``n >= 5``, within the contact's and the joint friction's step bounds."""
+    """The largest ``control_dt / n``, ``n >= 5``, within the contact's, its friction's and the joints' step bounds."""
     h_max = control_dt / 5
     if contact is not None:
         n = contact.surface.normal_at(plant.frame_position(q0))
         h_max = min(h_max, contact.max_physics_dt(plant.apparent_mass(q0, n)))
+        h_max = min(h_max, contact.max_physics_dt_friction(tangent_mass(plant, q0, n), 2.0 * force))
     viscous, coulomb = (
         broadcast_vector(f"disturbance.{n}", f, plant.nv) for n, f in zip(("viscous", "coulomb"), friction, strict=True)
     )

@@ -491,8 +491,12 @@ SCHEMA: dict[str, dict[str, Any]] = {
     for name, cls in SECTIONS.items()
 }
 
-#: The law of :meth:`Scenario.for_robot`: DEFIC with active damping in joint space, ``B = diag(M_hat(q0)) / 50 ms``.
-FOR_ROBOT_CONTROLLER: dict[str, Any] = {"name": "defic_ad", "K_I": 50.0, "damping": "joint", "b_hat": "auto"}
+#: The law of :meth:`Scenario.for_robot`: DEFIC (16), its motion subspace held (the touch point, the tool's
+#: orientation, a redundant arm's posture) and its approach damped to an ``"auto"`` speed.
+FOR_ROBOT_CONTROLLER: dict[str, Any] = {"name": "defic", "K_I": 50.0}
+
+#: How :meth:`Scenario.for_robot` starts pressing: the force rises over this time [s] (no torque jump at the start).
+FOR_ROBOT_RAMP = 0.3
 
 
 @dataclass(frozen=True)
@@ -586,17 +590,18 @@ class Scenario:
     ) -> Scenario:
         """A scenario for any arm with no file: push with ``force`` [N] on a table 5 cm from the tool.
 
-        The table has Coulomb friction 0.3 and the law is :data:`FOR_ROBOT_CONTROLLER`, DEFIC with
-        mass-proportional joint damping (12), which damps the approach, the tangent directions and the null
-        space of redundant arms alike; the motion subspace holds the touch point, the tool's orientation and
-        the posture. Every other setting keeps its default ("auto" posture, direction and physics step).
-        ``robot`` is an example-robot-data name or a URDF path.
+        The table has Coulomb friction 0.3 and the law is :data:`FOR_ROBOT_CONTROLLER`: DEFIC whose motion
+        subspace holds the touch point, the tool's orientation and a redundant arm's posture
+        (:mod:`defic_arm.controllers.motion`), approaching at an ``"auto"`` speed within the joints' velocity
+        limits; the force rises over :data:`FOR_ROBOT_RAMP`. Every other setting keeps its default ("auto"
+        posture, direction and physics step). ``robot`` is an example-robot-data name or a URDF path.
         """
         key = "urdf" if robot.lower().endswith(".urdf") or os.sep in robot else "name"
+        ramp = {"kind": "ramp", "start": 0.0, "end": force, "t0": 0.0, "t1": FOR_ROBOT_RAMP}
         raw: dict[str, Any] = {
             "name": Path(robot).stem,
             "robot": {key: robot},
-            "task": {"force": force},
+            "task": {"force": None, "profile": ramp, "approach_speed": "auto"},
             "surface": {"friction": 0.3},
             "controller": dict(FOR_ROBOT_CONTROLLER),
         }

@@ -147,13 +147,14 @@ class DEFIC(Controller):
         if motion is None:
             return None
         M = symmetric_crba(self.robot.data.M)
-        X = np.linalg.solve(np.diag(np.diag(M)) if self._diagonal else M, J.T)  # M^-1 J^T (nv, 6)
-        Lam = np.linalg.pinv(J @ X, rcond=1e-8, hermitian=True)
+        Jc = J[: motion.rows]  # the rows the motion controls
+        X = np.linalg.solve(np.diag(np.diag(M)) if self._diagonal else M, Jc.T)  # M^-1 J_c^T (nv, rows)
+        Lam = np.linalg.pinv(Jc @ X, rcond=1e-8, hermitian=True)
         placement = self.robot.data.oMf[self.robot.frame_id]
         F = motion.wrench(self._k, placement.translation, placement.rotation, J @ v, self.normal, Lam)
-        T = J.T @ F
+        T = Jc.T @ F
         if motion._use_posture:
-            T += motion.null_torque(q, v, X, Lam, J)
+            T += motion.null_torque(q, v, X, Lam, Jc)
         T *= -1.0
         return T
 

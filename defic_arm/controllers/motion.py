@@ -27,12 +27,15 @@ task's references (:class:`~defic_arm.targets.task.TaskReference`), ``p, v, R, w
   w_r^2 log(R_d R^T) + 2 zeta_r w_r (w_d - w)]`` (no normal row: ``P_m`` zeroes it), ``Lambda = (J M^-1 J^T)^-1``
   the nominal model's inertia at the contact frame, computed at every tick: the motion subspace then moves
   as ``xdd = a*`` and the normal sees none of it (operational-space decoupling), every direction at its own
-  natural frequency whatever the arm's inertia. The integral takes out the friction's steady pull and acts as
-  a force in the tangent plane (``K_i = P Lambda_v P w_t^2 / T_i`` at the start); ``"free"`` orientation sets
-  ``w_r = 0`` in the spring (damped only), as does an arm whose Jacobian has rank below 6;
-- **null space** (redundant arms): ``tau_0 = K_N (q_p - q) - D_N qd``, projected by the dynamically
-  consistent ``N = I - M^-1 J^T (J M^-1 J^T)^-1 J``, for which ``J M^-1 N^T = 0``: it moves no part of the
-  contact frame, so it never disturbs the force.
+  natural frequency whatever the arm's inertia. The integral takes out the friction's steady pull while the
+  path moves and acts as a force in the tangent plane (``K_i = P Lambda_v P w_t^2 / T_i`` at the start); while
+  the reference holds (before the path, after it) it also leaks with the time constant ``T_i``: at rest there
+  is no friction to make up for, and the pull it built while sliding must not push the stopped tool on;
+- **null space**: ``tau_0 = K_N (q_p - q) - D_N qd``, projected by the dynamically consistent
+  ``N = I - M^-1 J_c^T (J_c M^-1 J_c^T)^-1 J_c``, for which ``J_c M^-1 N^T = 0``: it moves none of the rows
+  ``J_c`` that the task controls, so it never disturbs the force. ``J_c`` is the whole Jacobian; with the
+  orientation ``"free"``, or on an arm whose Jacobian has rank below 6 (it cannot hold every orientation
+  while it presses), it is the translational rows, and the posture holds what remains in joint space.
 
 At rest every motion term vanishes (a point contact exerts no moment and regularised friction none at rest,
 so nothing holds the tool off its references; ``range(N^T)`` meets ``range(J^T)`` only at 0), so the normal
@@ -114,7 +117,8 @@ class MotionImpedance:
         reference: The task laid out for this run (after :meth:`reset`).
         K_i: Integral gain (3, 3) [N/(m s)] on the tangent error (``None``: none).
         b_n: Damping along the normal [N s/m] (0: none).
-        hold_orientation: Whether the orientation has a spring (else it is damped only).
+        hold_orientation: Whether the orientation is held in task space (else by the posture, in joint space).
+        rows: The contact frame's rows the motion controls: 6, or 3 (translations) without the orientation.
         path_start: Control tick at which the path starts (``None`` until the touch).
     """
 
@@ -146,15 +150,17 @@ class MotionImpedance:
                     f"control period: w dt must be <= {MAX_FREQUENCY_STEP:g} and 2 zeta w dt <= {MAX_DAMPING_STEP:g}"
                 )
         J = robot.frame_jacobian(q)
-        rank = int(np.linalg.matrix_rank(J, tol=1e-6))
-        self.hold_orientation = task.orientation != "free" and rank == 6
+        self.hold_orientation = task.orientation != "free" and int(np.linalg.matrix_rank(J, tol=1e-6)) == 6
+        self.rows = 6 if self.hold_orientation else 3  # the contact frame's rows the motion task controls
+        rank = int(np.linalg.matrix_rank(J[: self.rows], tol=1e-6))
         w_t, w_r = g.translation_frequency, g.rotation_frequency
-        self._kp = np.array([w_t * w_t] * 3 + [w_r * w_r if self.hold_orientation else 0.0] * 3)
-        self._kd = np.array([2.0 * g.translation_damping * w_t] * 3 + [2.0 * g.rotation_damping * w_r] * 3)
+        self._kp = np.array([w_t * w_t] * 3 + [w_r * w_r] * 3)[: self.rows]
+        self._kd = np.array([2.0 * g.translation_damping * w_t] * 3 + [2.0 * g.rotation_damping * w_r] * 3)[: self.rows]
         n = ref.frame.normal
         self.K_i = None
         if g.translation_integral > 0:
-            Lam = np.linalg.pinv(J @ np.linalg.solve(robot.mass_matrix(q), J.T), rcond=1e-8, hermitian=True)
+            Jc = J[: self.rows]
+            Lam = np.linalg.pinv(Jc @ np.linalg.solve(robot.mass_matrix(q), Jc.T), rcond=1e-8, hermitian=True)
             P = np.eye(3) - np.outer(n, n)
             self.K_i = P @ Lam[:3, :3] @ P * (w_t * w_t / g.translation_integral)
         self.mass_normal = m_n = robot.apparent_mass(q, n)
@@ -177,6 +183,7 @@ class MotionImpedance:
             self.K_N = inertia * g.posture_frequency**2
             self.D_N = 2.0 * g.posture_damping * inertia * g.posture_frequency
         self._limit = max(task.nominal_force(), 1.0)  # |K_i z| never exceeds the normal force: friction cannot
+        self._leak = math.exp(-self.dt / g.translation_integral) if g.translation_integral > 0 else 1.0
         self.z_path[:] = 0.0
         self.touch = None
         self.path_start = None
@@ -198,22 +205,25 @@ class MotionImpedance:
     def wrench(
         self, k: int, p: np.ndarray, R: np.ndarray, twist: np.ndarray, n: np.ndarray, Lam: np.ndarray
     ) -> np.ndarray:
-        """``F`` (6,) [N, N m] at tick ``k`` for the tool at ``(p, R)``, twist (6,), surface normal ``n``.
+        """``F`` [N, N m] at tick ``k`` for the tool at ``(p, R)``, twist (6,), surface normal ``n``.
 
-        ``Lam`` (6, 6) is the nominal model's inertia at the contact frame at this tick, ``(J M^-1 J^T)^-1``.
+        ``F`` has :attr:`rows` entries: a wrench (6,) when the orientation is held, a force (3,) otherwise.
+        ``Lam`` (rows, rows) is the nominal model's inertia at the contact frame along those rows at this tick,
+        ``(J_c M^-1 J_c^T)^-1``.
         """
         ref = self.reference
         assert ref is not None
         i = self.row(k)
         v = twist[:3]
-        error = np.empty(6)
-        rate = np.empty(6)
+        error = np.empty(self.rows)
+        rate = np.empty(self.rows)
         e = ref.position[i] - p
         error[:3] = e - (e @ n) * n
         ev = ref.velocity[i] - v
         rate[:3] = ev - (ev @ n) * n
-        error[3:] = pin.log3(ref.rotation[i] @ R.T) if self.hold_orientation else 0.0
-        rate[3:] = ref.angular_velocity[i] - twist[3:]
+        if self.hold_orientation:
+            error[3:] = pin.log3(ref.rotation[i] @ R.T)
+            rate[3:] = ref.angular_velocity[i] - twist[3:]
         accel = self._kp * error
         accel += self._kd * rate  # a*: no normal row (error and rate have none)
         out = Lam @ accel
@@ -221,6 +231,8 @@ class MotionImpedance:
         if self.K_i is not None:
             z = self.z_path
             z += self.dt * error[:3]
+            if i == 0 or i == ref.rows - 1:  # the reference holds: no friction to make up for, let the integral leak
+                z *= self._leak
             pull = self.K_i @ z
             size = math.sqrt(pull @ pull)
             if size > self._limit:  # anti-windup: the integral's pull is bounded by the normal force
@@ -233,7 +245,8 @@ class MotionImpedance:
         return out
 
     def null_torque(self, q: np.ndarray, v: np.ndarray, X: np.ndarray, Lam: np.ndarray, J: np.ndarray) -> np.ndarray:
-        """``N^T tau_0`` (nv,) [N m] for the posture, from ``X = M^-1 J^T`` (nv, 6) and ``Lam = (J X)^-1``."""
+        """``N^T tau_0`` (nv,) [N m] for the posture, from the controlled rows ``J`` (rows, nv),
+        ``X = M^-1 J^T`` and ``Lam = (J X)^-1``."""
         ref = self.reference
         assert ref is not None
         tau0 = self.K_N * pin.difference(self.robot.model, q, ref.q_posture) - self.D_N * v

@@ -136,8 +136,8 @@ class Task:
         return self.force
 
     def nominal_force(self) -> float:
-        """``f(0)`` [N]: the force the approach damping is sized with."""
-        return self.profile.value(0.0)
+        """The force [N] the approach damping is sized with: the profile's largest value in its first second."""
+        return float(np.max(self.profile.sample(np.linspace(0.0, 1.0, 101))))
 
     def reference(self, robot: Any, q0: np.ndarray, dt: float) -> TaskReference:
         """Lay the task out from the start configuration ``q0`` on the law's ``robot`` (its nominal model).
