@@ -326,6 +326,8 @@ def _task(scenario: Scenario, plant: Robot, contact: CompliantContact | None, la
     surface = contact.surface
     offset = np.array(scenario.nominal.surface_offset)
     nominal_surface = surface.translated(offset) if np.any(offset) else surface
+    if isinstance(nominal_surface, Mesh):  # the law's model of a faceted mesh is smooth (Phong normals)
+        nominal_surface = nominal_surface.smoothed()
     motion = scenario.motion
     if scenario.path.kind != "none" and not (motion.enabled and controls_motion(law)):
         why = "motion.enabled is false" if not motion.enabled else f"the law {law!r} does not control motion"
@@ -344,4 +346,5 @@ def _task(scenario: Scenario, plant: Robot, contact: CompliantContact | None, la
         posture=motion.posture,
         touch_threshold=tc.touch_threshold,
         dwell=tc.dwell,
+        align_time=motion.align_time,
     )

@@ -323,6 +323,7 @@ class MotionSection:
     orientation: str = "fixed"
     tool_axis: tuple[float, ...] | None = None
     posture: bool = True
+    align_time: float = 1.0
     translation_frequency: float = _GAIN_DEFAULTS["translation_frequency"]
     translation_damping: float = _GAIN_DEFAULTS["translation_damping"]
     translation_integral: float = _GAIN_DEFAULTS["translation_integral"]
@@ -336,6 +337,7 @@ class MotionSection:
         object.__setattr__(self, "orientation", choice("motion.orientation", self.orientation, ORIENTATIONS))
         object.__setattr__(self, "tool_axis", _vector("motion.tool_axis", self.tool_axis, 3))
         object.__setattr__(self, "posture", flag("motion.posture", self.posture))
+        object.__setattr__(self, "align_time", positive("motion.align_time", self.align_time))
         for name in _GAIN_DEFAULTS:
             object.__setattr__(self, name, positive(f"motion.{name}", getattr(self, name), allow_zero=True))
 

@@ -222,8 +222,12 @@ class MotionImpedance:
         ev = ref.velocity[i] - v
         rate[:3] = ev - (ev @ n) * n
         if self.hold_orientation:
-            error[3:] = pin.log3(ref.rotation[i] @ R.T)
-            rate[3:] = ref.angular_velocity[i] - twist[3:]
+            if k < len(ref.alignment):  # the run's first ticks: turning from the start's orientation to the task's
+                error[3:] = pin.log3(ref.alignment[k] @ R.T)
+                rate[3:] = ref.alignment_angular_velocity[k] - twist[3:]
+            else:
+                error[3:] = pin.log3(ref.rotation[i] @ R.T)
+                rate[3:] = ref.angular_velocity[i] - twist[3:]
         accel = self._kp * error
         accel += self._kd * rate  # a*: no normal row (error and rate have none)
         out = Lam @ accel

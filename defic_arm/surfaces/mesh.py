@@ -42,12 +42,16 @@ class Mesh(Surface):
         triangles: (T, 3) vertex indices.
         up: Optional (3,): every triangle is turned to face this side; ``None`` keeps the winding order.
         source: Where it came from (plain data for :meth:`describe`): a file, its scale and pose.
+        smooth: Whether :meth:`query` gives the smooth (Phong) normal, the vertex normals interpolated at the
+            closest point, instead of the distance's gradient (which jumps from facet to facet). The distance is
+            the same. A controller's model of a surface is smooth (:meth:`smoothed`); the plant's is not.
     """
 
     vertices: np.ndarray
     triangles: np.ndarray
     up: np.ndarray | None = None
     source: dict[str, Any] = field(default_factory=dict)
+    smooth: bool = False
     kind: ClassVar[str] = "mesh"
 
     def __post_init__(self) -> None:
@@ -74,6 +78,11 @@ class Mesh(Surface):
         object.__setattr__(self, "vertices", V)
         object.__setattr__(self, "triangles", T.astype(np.int64))
         object.__setattr__(self, "triangle_normals", normals)
+        vertex_normals = np.zeros_like(V)
+        for k in range(3):  # each face's area-weighted normal onto its corners
+            np.add.at(vertex_normals, T[:, k], normals * area2[:, None])
+        vertex_normals /= np.maximum(np.linalg.norm(vertex_normals, axis=1), 1e-300)[:, None]
+        object.__setattr__(self, "vertex_normals", vertex_normals)
         bvh = coal.BVHModelOBBRSS()
         bvh.beginModel(len(T), len(V))
         bvh.addVertices(V)
@@ -132,10 +141,29 @@ class Mesh(Surface):
         dx, dy, dz = (p - c).tolist()
         r = math.sqrt(dx * dx + dy * dy + dz * dz)
         sign = 1.0 if dx * n_tri[0] + dy * n_tri[1] + dz * n_tri[2] >= 0.0 else -1.0
+        del dist  # the unsigned distance is r (coal's is r minus the point sphere's radius)
+        if self.smooth:
+            return sign * r, self._phong(tri, c)
         if r < 1e-9:
             return 0.0, n_tri
-        del dist  # the unsigned distance is r (coal's is r minus the point sphere's radius)
         return sign * r, np.array((sign * dx / r, sign * dy / r, sign * dz / r))
+
+    def _phong(self, tri: int, c: np.ndarray) -> np.ndarray:
+        """The vertex normals of triangle ``tri`` interpolated at its point ``c`` (barycentric), normalised."""
+        a, b, d = self.vertices[self.triangles[tri]]
+        v0, v1, v2 = b - a, d - a, c - a
+        d00, d01, d11 = v0 @ v0, v0 @ v1, v1 @ v1
+        d20, d21 = v2 @ v0, v2 @ v1
+        den = d00 * d11 - d01 * d01
+        w1 = (d11 * d20 - d01 * d21) / den
+        w2 = (d00 * d21 - d01 * d20) / den
+        w = np.clip(np.array([1.0 - w1 - w2, w1, w2]), 0.0, 1.0)
+        n = w @ self.vertex_normals[self.triangles[tri]]  # type: ignore[attr-defined]
+        return n / np.linalg.norm(n)
+
+    def smoothed(self) -> Mesh:
+        """The same mesh with smooth (Phong) normals: a controller's model of the surface."""
+        return Mesh(self.vertices, self.triangles, up=self.up, source=self.source, smooth=True)
 
     def nearest_triangle(self, p: np.ndarray) -> int:
         """Index of the triangle nearest to ``p`` (3,)."""
@@ -146,9 +174,16 @@ class Mesh(Surface):
         return int(result.b1 if 0 <= result.b1 < len(self.triangles) else result.b2)
 
     def support(self, direction: np.ndarray) -> np.ndarray:
-        """The vertex that a body coming along ``direction`` meets first (lowest ``direction . x``)."""
+        """The vertex that a body coming along ``direction`` meets first (lowest ``direction . x``).
+
+        Of vertices that tie (a flat top, repeated bumps), the one nearest the mesh's middle.
+        """
         u = unit_vector("direction", direction)
-        return self.vertices[int(np.argmin(self.vertices @ u))].copy()
+        height = self.vertices @ u
+        ties = np.nonzero(height <= height.min() + 1e-9 * max(1.0, float(np.ptp(height))))[0]
+        middle = self.vertices.mean(axis=0)
+        best = ties[int(np.argmin(np.linalg.norm(self.vertices[ties] - middle, axis=1)))]
+        return self.vertices[best].copy()
 
     def translated(self, offset: np.ndarray) -> Mesh:
         """The mesh moved by ``offset`` (3,) [m]."""
@@ -156,7 +191,7 @@ class Mesh(Surface):
         source = dict(self.source)
         if "position" in source:
             source["position"] = (np.asarray(source["position"]) + offset).tolist()
-        return Mesh(self.vertices + offset, self.triangles, up=self.up, source=source)
+        return Mesh(self.vertices + offset, self.triangles, up=self.up, source=source, smooth=self.smooth)
 
     def describe(self) -> dict[str, Any]:
         """The file, scale, pose and ``up`` it was loaded with; the arrays themselves if it came from none."""

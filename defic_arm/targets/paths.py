@@ -55,11 +55,16 @@ MAX_MESH_TILT_DEG = 20.0
 def project(surface: Surface, x: np.ndarray, level: float) -> np.ndarray:
     """The point of the offset surface ``{d = level}`` closest to ``x`` (3,): ``x - (d(x) - level) n(x)``.
 
-    Exact in one step for a true distance function (every kind here): moving along the closest-point ray
-    keeps the closest point.
+    Exact in one step for a true distance function with its gradient as normal (moving along the
+    closest-point ray keeps the closest point); repeated (at most 8 times, to 1e-10 m) for a surface whose
+    normal is smoothed (:meth:`~defic_arm.surfaces.mesh.Mesh.smoothed`).
     """
-    d, n = surface.query(x)
-    return x - (d - level) * n
+    for _ in range(8):
+        d, n = surface.query(x)
+        x = x - (d - level) * n
+        if abs(d - level) < 1e-10:
+            break
+    return x
 
 
 @dataclass(frozen=True)

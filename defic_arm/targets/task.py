@@ -47,6 +47,10 @@ from defic_arm.validation import choice, flag, positive, unit_vector
 
 ORIENTATIONS: tuple[str, ...] = ("fixed", "normal", "free")
 
+#: Half-width [s] of the moving average that smooths the path's normals before the desired orientation (and its
+#: angular velocity, a finite difference) is taken from them: a mesh's normals turn in small steps.
+ORIENTATION_SMOOTHING = 0.025
+
 
 @dataclass(frozen=True)
 class Task:
@@ -74,6 +78,8 @@ class Task:
         posture: Whether a redundant arm's null space is held at the start posture.
         touch_threshold: Fraction of the desired force at which the measured normal force counts as a touch.
         dwell: Time [s] in contact before the path starts.
+        align_time: Time [s] over which the desired orientation turns from the start's to the task's (the
+            tool's axis onto ``-n`` for ``"normal"``), as a raised cosine, from the start of the run.
     """
 
     surface: Surface | None = None
@@ -90,6 +96,7 @@ class Task:
     posture: bool = True
     touch_threshold: float = 0.5
     dwell: float = 0.5
+    align_time: float = 1.0
 
     def __post_init__(self) -> None:
         if (self.surface is None) == (self.target is None):
@@ -116,6 +123,7 @@ class Task:
         if threshold > 1.0:
             raise ConfigError(f"touch_threshold is a fraction of the desired force in (0, 1], got {threshold!r}")
         object.__setattr__(self, "dwell", positive("dwell", self.dwell, allow_zero=True))
+        object.__setattr__(self, "align_time", positive("align_time", self.align_time))
         if self.path is not None and not self.motion:
             raise ConfigError("a path needs the motion subspace controlled: motion must be true")
 
@@ -166,8 +174,9 @@ class Task:
         velocity = np.zeros((1, 3)) if path is None else np.vstack([np.zeros(3), path.velocity])
         normal = frame.normal[None, :] if path is None else np.vstack([frame.normal, path.normal])
         axis = self.tool_axis if self.tool_axis is not None else _pointing_axis(rotation, frame.normal)
-        rotations = _desired_rotations(rotation, axis, normal, self.orientation)
+        rotations = _desired_rotations(rotation, axis, _smoothed(normal, round(ORIENTATION_SMOOTHING / dt)), self.orientation)
         omegas = _angular_velocities(rotations, dt)
+        align, align_omega = _alignment(rotation, rotations[0], self.align_time, dt)
         return TaskReference(
             frame=frame,
             path=path,
@@ -179,6 +188,8 @@ class Task:
             tool_axis=axis,
             q_posture=np.array(q0, dtype=float),
             dwell_ticks=round(self.dwell / dt),
+            alignment=align,
+            alignment_angular_velocity=align_omega,
         )
 
     def describe(self) -> dict[str, Any]:
@@ -218,6 +229,8 @@ class TaskReference:
         tool_axis: (3,) the tool's axis in the contact frame.
         q_posture: (nq,) the posture held in the null space.
         dwell_ticks: Control ticks from the touch to the path's start.
+        alignment: (A, 3, 3) the desired orientation at the run's first ``A`` ticks, from the start's to row 0's.
+        alignment_angular_velocity: (A, 3) [rad/s].
     """
 
     frame: Frame
@@ -230,6 +243,8 @@ class TaskReference:
     tool_axis: np.ndarray
     q_posture: np.ndarray
     dwell_ticks: int
+    alignment: np.ndarray
+    alignment_angular_velocity: np.ndarray
 
     @property
     def rows(self) -> int:
@@ -263,6 +278,33 @@ def _desired_rotations(
         return np.repeat(rotation0[None], len(normals), axis=0)
     axis_world = rotation0 @ tool_axis
     return np.array([_minimal_rotation(axis_world, -n) @ rotation0 for n in normals])
+
+
+def _smoothed(normals: np.ndarray, half: int) -> np.ndarray:
+    """Unit normals (R, 3) averaged over ``2 half + 1`` rows (the ends repeated), row 0 (the hold) kept as it is."""
+    if half < 1 or len(normals) < 3:
+        return normals
+    path = normals[1:]
+    padded = np.vstack([np.repeat(path[:1], half, axis=0), path, np.repeat(path[-1:], half, axis=0)])
+    kernel = np.ones(2 * half + 1) / (2 * half + 1)
+    mean = np.column_stack([np.convolve(padded[:, i], kernel, mode="valid") for i in range(3)])
+    mean /= np.linalg.norm(mean, axis=1)[:, None]
+    return np.vstack([normals[:1], mean])
+
+
+def _alignment(start: np.ndarray, goal: np.ndarray, duration: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The turn from ``start`` to ``goal`` (3, 3) over ``duration`` [s], a raised cosine in angle, at ticks of ``dt``.
+
+    ``R(s) = exp(s log(goal start^T)) start`` with ``s = (1 - cos(pi t / T)) / 2``; no rows if they already agree.
+    """
+    turn = pin.log3(goal @ start.T)
+    if np.linalg.norm(turn) < 1e-9:
+        return np.zeros((0, 3, 3)), np.zeros((0, 3))
+    t = np.arange(max(1, round(duration / dt))) * dt
+    s = 0.5 * (1.0 - np.cos(np.pi * t / duration))
+    sdot = 0.5 * np.pi / duration * np.sin(np.pi * t / duration)
+    rotations = np.array([pin.exp3(si * turn) @ start for si in s])
+    return rotations, sdot[:, None] * turn[None, :]
 
 
 def _angular_velocities(rotations: np.ndarray, dt: float) -> np.ndarray:
