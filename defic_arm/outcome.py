@@ -8,9 +8,9 @@ outcome              when (checked in this order)
 ``limit reached``    a joint went beyond a URDF position limit (into the plant's stop) or above its velocity
                      limit at some sample
 ``lost contact``     the tool touched the surface but is off it at the end (thrown off)
-``bouncing``         in contact at the end, but contact broke and was made again in the last quarter of the run
-``not settled``      in contact at the end, the normal force outside 2 % of the desired one there
 ``settled``          the normal force within 2 % of the desired one from its settling time to the end
+``bouncing``         not settled, and contact broke and was made again in the last quarter of the run
+``not settled``      in contact at the end, the normal force outside 2 % of the desired one there
 ``no contact``       a surface task whose tool never touched the surface
 ``completed``        a run with no surface (free motion): nothing to settle
 ===================  ======================================================================================
@@ -32,9 +32,9 @@ OUTCOMES: tuple[str, ...] = (
     "interrupted",
     "limit reached",
     "lost contact",
+    "settled",
     "bouncing",
     "not settled",
-    "settled",
     "no contact",
     "completed",
 )
@@ -68,11 +68,13 @@ def classify(traj: Trajectory, summary: Summary) -> str:
         return "no contact"
     if not touching[-1]:
         return "lost contact"
+    if summary.settling_time is not None:
+        return "settled"
     late = traj.t >= traj.t[0] + 0.75 * (traj.t[-1] - traj.t[0])
     late_touch = touching[late]
     if late_touch.size > 1 and np.any(late_touch[:-1] & ~late_touch[1:]):
         return "bouncing"
-    return "settled" if summary.settling_time is not None else "not settled"
+    return "not settled"
 
 
 __all__ = ["EXIT_STATUS", "OUTCOMES", "classify"]

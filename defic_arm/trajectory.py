@@ -242,7 +242,10 @@ def _read_entry(archive: zipfile.ZipFile, info: zipfile.ZipInfo, where: str, sha
     name = info.filename[: -len(".npy")]
     with archive.open(info) as fh:
         version = np.lib.format.read_magic(fh)
-        shape, fortran, dtype = np.lib.format._read_array_header(fh, version)  # noqa: SLF001 - numpy's own reader
+        readers = {(1, 0): np.lib.format.read_array_header_1_0, (2, 0): np.lib.format.read_array_header_2_0}
+        if version not in readers:
+            raise TrajectoryFormatError(f"{where}: entry {name!r} is in .npy format {version}, not one written here")
+        shape, fortran, dtype = readers[version](fh)
         if dtype.hasobject:
             raise TrajectoryFormatError(f"{where}: entry {name!r} holds Python objects, which are never loaded")
         if not shape_ok(shape):

@@ -46,7 +46,7 @@ def test_every_arm_settles_within_2_percent_of_the_desired_force(name):
 def test_the_simulate_command_runs_any_arm_with_no_scenario(tmp_path):
     assert main(["simulate", "--robot", "ur5", "--force", "8", "--out", str(tmp_path), "--quiet"]) == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["robot"] == "ur5" and summary["controller"] == "defic_ad"
+    assert summary["robot"] == "ur5" and summary["controller"] == "defic" and summary["outcome"] == "settled"
     assert abs(summary["final_force"] - 8.0) < 0.16
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -29,21 +30,22 @@ def test_simulate_writes_the_trajectory_and_the_summary(tmp_path, capsys):
     )
     assert code == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["controller"] == "defic_ad" and summary["diverged"] is None
+    assert summary["controller"] == "defic_ad" and summary["outcome"] == "settled" and summary["message"] is None
     assert abs(summary["final_force_error"]) < 1e-3
     assert abs(summary["impact_speed"] - 0.2) < 1e-3
     for key in ("impact_time", "settling_time", "peak_torque", "contact_losses", "tangential_drift"):
         assert key in summary
-    traj = Trajectory.load(tmp_path / "trajectory.npz")
+    traj = Trajectory.load(tmp_path / "run.npz")
     assert len(traj) == 2501
-    assert (tmp_path / "trajectory.csv").is_file() and (tmp_path / "run.png").stat().st_size > 10_000
+    assert (tmp_path / "run.csv").is_file() and (tmp_path / "run.png").stat().st_size > 10_000
+    assert traj.meta["run_id"] == summary["run_id"]  # one run id in every file of the run
 
 
 def test_a_diverging_run_exits_1_and_keeps_its_files(tmp_path):
     assert main(["simulate", "rail_1dof", "--controller", "fic", "--out", str(tmp_path), "--quiet"]) == 1
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert "diverged between" in summary["diverged"]
-    assert len(Trajectory.load(tmp_path / "trajectory.npz")) == 251
+    assert summary["outcome"] == "diverged" and "diverged between" in summary["message"]
+    assert len(Trajectory.load(tmp_path / "run.npz")) == 251
 
 
 def test_paper_figure_5_writes_one_npz_per_curve_and_a_png(tmp_path):
@@ -56,13 +58,18 @@ def test_paper_figure_5_writes_one_npz_per_curve_and_a_png(tmp_path):
 def test_user_errors_exit_2_with_the_message(tmp_path, capsys):
     assert main(["simulate", "rail_1dof", "--set", "controller.K_I=-3", "--out", str(tmp_path)]) == 2
     assert "K_I must be >= 0, got -3.0" in capsys.readouterr().err
-    assert not (tmp_path / "trajectory.npz").exists()
+    assert not (tmp_path / "run.npz").exists()
 
 
 def test_the_console_script_is_installed():
-    out = subprocess.run([sys.executable, "-m", "defic_arm.cli", "--help"], capture_output=True, text=True, check=True)
-    for command in ("simulate", "paper", "demo", "bench", "robots"):
+    """The ``defic-arm`` executable that pip installed beside this interpreter runs and lists every command."""
+    script = Path(sys.executable).parent / "defic-arm"
+    assert script.is_file(), f"no console script at {script}"
+    out = subprocess.run([str(script), "--help"], capture_output=True, text=True, check=True)
+    for command in ("simulate", "paper", "demo", "bench", "view", "robots"):
         assert command in out.stdout
+    version = subprocess.run([str(script), "--version"], capture_output=True, text=True, check=True)
+    assert version.stdout.startswith("defic-arm ")
 
 
 def test_view_refuses_what_is_not_a_trajectory(tmp_path, capsys):
@@ -77,18 +84,26 @@ def test_view_refuses_what_is_not_a_trajectory(tmp_path, capsys):
 def test_the_demo_writes_figures_a_run_and_its_animation(tmp_path):
     """The main job, as `make demo` runs it."""
     assert main(["demo", "--out", str(tmp_path), "--quiet"]) == 0
-    for rel in ("paper_fig5/fig5.png", "paper_fig6/defic_ad.npz", "panda_wall/summary.json", "panda_wall/run.png"):
+    for rel in (
+        "paper_fig5/fig5.png",
+        "paper_fig6/defic_ad.npz",
+        "panda_wall/summary.json",
+        "panda_wall/run.png",
+        "panda_polish/run.html",
+        "panda_polish/summary.json",
+    ):
         assert (tmp_path / rel).is_file(), rel
     page = (tmp_path / "panda_wall/run.html").read_text()
     assert len(page) > 1_000_000 and "<script" in page
     summary = json.loads((tmp_path / "panda_wall/summary.json").read_text())
     assert abs(summary["final_force_error_rel"]) < 0.02
     # view writes the same animation from the saved trajectory alone
-    assert main(["view", str(tmp_path / "panda_wall/trajectory.npz"), "--out", str(tmp_path / "again.html")]) == 0
+    assert main(["view", str(tmp_path / "panda_wall/run.npz"), "--out", str(tmp_path / "again.html")]) == 0
     assert (tmp_path / "again.html").stat().st_size > 1_000_000
 
 
 def test_the_summary_reports_the_residual_of_17_by_phase(tmp_path):
+    """Pure DEFIC (no motion task): the residual of (17) by phase; the arm, held by nothing, drifts to a limit."""
     assert (
         main(
             [
@@ -96,6 +111,8 @@ def test_the_summary_reports_the_residual_of_17_by_phase(tmp_path):
                 "panda_wall",
                 "--set",
                 'controller.momentum="exact"',
+                "--set",
+                "motion.enabled=false",  # (17) is the paper's loop: no motion task in it
                 "--controller",
                 "defic",
                 "--out",
@@ -103,8 +120,10 @@ def test_the_summary_reports_the_residual_of_17_by_phase(tmp_path):
                 "--quiet",
             ]
         )
-        == 0
+        == 3
     )
-    residual = json.loads((tmp_path / "summary.json").read_text())["residual_17_rms"]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["outcome"] == "limit reached"
+    residual = summary["residual_17_rms"]
     assert set(residual) == {"approach", "contact", "force_error_contact"}
     assert residual["approach"] < 0.1

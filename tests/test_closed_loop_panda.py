@@ -70,7 +70,14 @@ def test_the_two_momentum_forms_move_the_arm_differently(exact, paper):
 
 def _energy_drift(physics_dt: float) -> tuple[float, float]:
     ex = panda_experiment(
-        ["surface.enabled=false", "task.f_des=[0.0, 0.0, 0.0]", f"simulation.physics_dt={physics_dt}"], "none"
+        [
+            "surface.enabled=false",
+            "task.f_des=[0.0, 0.0, 0.0]",
+            f"simulation.physics_dt={physics_dt}",
+            "simulation.joint_stops=false",  # the stops are damped: they would take energy out
+            "simulation.max_speed=1e4",
+        ],
+        "none",
     )
     traj = ex.simulator.run(1.0)
     robot = ex.plant

@@ -19,7 +19,6 @@ def test_every_law_of_the_paper_is_registered():
         "K_I": True,
         "b_hat": True,
         "damping": False,
-        "null_damping": False,
         "momentum": False,
         "inertia": False,
         "coriolis": False,

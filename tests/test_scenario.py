@@ -19,11 +19,13 @@ def test_every_shipped_scenario_builds(name):
 def test_rail_scenario_is_table_one():
     ex = build(Scenario.from_file(shipped_scenario("rail_1dof")))
     assert ex.controller.K_I == 115.0 and ex.controller.dt == 1e-3
-    np.testing.assert_allclose(ex.controller.target.value, [-5.0, 0.0, 0.0])
-    assert ex.simulator.contact.restitution == 0.597
+    assert ex.controller.task.nominal_force() == 5.0
     tip = ex.plant.frame_position(ex.q0)
-    assert ex.simulator.contact.plane.signed_distance(tip) == pytest.approx(0.28)
+    np.testing.assert_allclose(ex.controller.task.surface.normal_at(tip), [-1.0, 0.0, 0.0])  # f_des = -5 N along x
+    assert ex.simulator.contact.restitution == 0.597
+    assert ex.simulator.contact.surface.signed_distance(tip) == pytest.approx(0.28)
     assert ex.simulator.apparent_mass == pytest.approx(5.0)
+    assert ex.controller.limit is None and ex.controller.motion is None  # the paper's actuator and law
 
 
 def test_overrides_parse_toml_values():
@@ -31,10 +33,33 @@ def test_overrides_parse_toml_values():
         shipped_scenario("rail_1dof"),
         ["controller.K_I=20", "controller.momentum=exact", "surface.direction=[1, 0, 0]", "simulation.duration=1e-1"],
     )
-    assert sc.section("controller")["K_I"] == 20
-    assert sc.section("controller")["momentum"] == "exact"
-    assert sc.section("surface")["direction"] == [1, 0, 0]
-    assert sc.section("simulation")["duration"] == 0.1
+    assert sc.controller.K_I == 20
+    assert sc.controller.momentum == "exact"
+    assert sc.surface.direction == (1.0, 0.0, 0.0)
+    assert sc.simulation.duration == 0.1
+
+
+def test_a_typed_replace_checks_its_values_like_the_file():
+    sc = Scenario.from_file(shipped_scenario("rail_1dof"))
+    assert sc.replace(controller={"K_I": 80.0}).controller.K_I == 80.0
+    assert sc.controller.K_I == 115.0  # frozen: the original is untouched
+    with pytest.raises(ConfigError, match="controller.K_I must be >= 0"):
+        sc.replace(controller={"K_I": -1.0})
+    with pytest.raises(ConfigError, match=r"unknown key controller.KI \(did you mean 'K_I'"):
+        sc.replace(controller={"KI": 1.0})
+
+
+def test_the_defaults_of_a_section_are_the_api_own():
+    """One source of defaults: the scenario's restitution is CompliantContact's, the sensor is SensorSpec."""
+    from defic_arm.contact import CompliantContact
+    from defic_arm.controllers.motion import MotionGains
+    from defic_arm.sensor import SensorSpec
+
+    sc = Scenario.from_dict({"robot": {"name": "panda"}})
+    assert sc.surface.restitution == CompliantContact.restitution == 0.597
+    assert sc.sensor == SensorSpec()
+    assert sc.motion.gains == MotionGains()
+    assert sc.simulation.torque_limit == "urdf"
 
 
 @pytest.mark.parametrize(
@@ -71,7 +96,7 @@ def test_robot_needs_a_name_or_a_urdf():
 
 def test_a_desired_force_pulling_away_from_the_surface_is_refused():
     with pytest.raises(ConfigError, match="does not press on the surface"):
-        build(Scenario.from_file(shipped_scenario("rail_1dof"), ["task.f_des=[5.0, 0.0, 0.0]"]))
+        build(Scenario.from_file(shipped_scenario("rail_1dof"), ["task.f_des=[5.0, 0.0, 0.0]", "task.force=5.0"]))
 
 
 def test_a_tool_that_starts_inside_the_surface_is_refused():

@@ -59,7 +59,7 @@ def test_a_slower_sensor_holds_its_sample():
 
 
 def test_a_sensor_faster_than_the_control_is_refused():
-    with pytest.raises(ConfigError, match="sensor rate_hz=2000.0 exceeds the control rate 1000 Hz"):
+    with pytest.raises(ConfigError, match="sensor.rate_hz=2000.0 exceeds the control rate 1000 Hz"):
         ForceSensor(SensorSpec(rate_hz=2000.0), DT)
 
 
@@ -174,15 +174,18 @@ def test_a_tool_makes_the_sensor_non_ideal_and_nothing_else_does_by_default():
 @pytest.mark.parametrize(
     ("settings", "message"),
     [
-        ({"tool_mass": -1.0}, "sensor tool_mass must be >= 0, got -1.0"),
-        ({"tool_mass": 1.0, "tool_mass_estimate": -0.5}, "sensor tool_mass_estimate must be >= 0"),
-        ({"tool_com": (0.0, 0.1)}, "sensor tool_com must have 3 entries"),
-        ({"gravity": (0.0, 0.0, float("nan"))}, "sensor gravity must be finite"),
+        ({"tool_mass": -1.0}, "sensor.tool_mass must be >= 0, got -1.0"),
+        ({"tool_mass": 1.0, "tool_mass_estimate": -0.5}, "sensor.tool_mass_estimate must be >= 0"),
+        ({"tool_com": (0.0, 0.1)}, "sensor.tool_com must have 3 entries"),
+        ({"gravity": (0.0, 0.0, float("nan"))}, "sensor.gravity must be finite"),
+        ({"bias": True}, "sensor.bias must be a number or 6 numbers, got True"),
+        ({"seed": -1}, "sensor.seed must be a whole number >= 0"),
+        ({"delay": 1e300}, r"sensor.delay=1e\+300 s is beyond any force sensor"),
     ],
 )
 def test_bad_tool_settings_are_named(settings, message):
     with pytest.raises(ConfigError, match=message):
-        ForceSensor(SensorSpec(**settings), DT)
+        SensorSpec(**settings)  # the spec checks itself: a bad value never reaches a sensor
 
 
 def test_the_scenario_sensor_keys_reach_the_sensor():
@@ -222,6 +225,6 @@ def test_on_a_table_an_uncompensated_tool_weight_adds_to_the_push(settings, extr
         )
     )
     traj = ex.run()
-    normal_force = traj.f_ext[traj.t > 1.3, :3] @ traj.surface_normal
+    normal_force = traj.f_normal[traj.t > 1.3]
     print(f"{settings}: table force {normal_force.mean():.4f} N, expected {10.0 + extra_push:.4f} N")
     assert normal_force.mean() == pytest.approx(10.0 + extra_push, abs=0.01)

@@ -7,7 +7,7 @@ import pytest
 from conftest import panda_experiment, rail_experiment
 
 from defic_arm.controllers import make_controller
-from defic_arm.errors import ConfigError, SimulationDivergedError
+from defic_arm.errors import ConfigError, SimulationDivergedError, SimulationInterruptedError
 from defic_arm.robot import Robot
 from defic_arm.simulator import Disturbance, Simulator
 from defic_arm.targets.force import ForceTarget
@@ -26,11 +26,32 @@ def test_a_diverging_run_says_when_and_keeps_the_partial_trajectory():
     assert traj.meta["controller"] == "fic"
 
 
-def test_nan_is_reported_as_divergence():
+def _rail_with_torque(torque) -> Simulator:
     ex = rail_experiment("defic", ["simulation.max_speed=1e300"])
-    ex.simulator._dist_torque = lambda t: np.array([np.nan]) if t > 0.1 else np.zeros(1)
-    with pytest.raises(SimulationDivergedError, match="non-finite"):
-        ex.simulator.run(0.3)
+    sim = ex.simulator
+    return Simulator(sim.plant, ex.controller, sim.contact, physics_dt=sim.physics_dt, disturbance=Disturbance(torque=torque))
+
+
+def test_nan_is_reported_as_divergence():
+    sim = _rail_with_torque(lambda t: np.array([np.nan]) if t > 0.1 else np.zeros(1))
+    with pytest.raises(SimulationDivergedError, match="non-finite") as info:
+        sim.run(0.3)
+    assert info.value.time == pytest.approx(0.1, abs=2e-3)
+
+
+def test_ctrl_c_keeps_the_partial_log_and_marks_it():
+    """KeyboardInterrupt in the loop (here raised from the plant's input at t = 0.1 s) ends the run with the log so far."""
+
+    def interrupt(t: float) -> np.ndarray:
+        if t > 0.1:
+            raise KeyboardInterrupt
+        return np.zeros(1)
+
+    with pytest.raises(SimulationInterruptedError, match=r"interrupted at t=0\.10\d+ s") as info:
+        _rail_with_torque(interrupt).run(0.3)
+    traj = info.value.trajectory
+    assert len(traj) == info.value.step and traj.meta["interrupted_at"] == pytest.approx(traj.t[-1] + 1e-3)
+    assert np.all(np.isfinite(traj.q))
 
 
 def test_control_step_must_be_a_multiple_of_the_physics_step():
@@ -92,12 +113,38 @@ def test_the_urdf_effort_limits_clip_the_command():
     assert np.any(np.isclose(np.abs(traj.tau), limit))
 
 
-def test_the_torque_limit_belongs_to_the_simulator_that_runs():
-    """Two simulators on one controller: each run uses its own limit."""
-    ex = rail_experiment("fic", ["simulation.max_speed=1e3"])
-    limited = Simulator(ex.plant, ex.controller, ex.simulator.contact, physics_dt=5e-5, torque_limit=np.array([50.0]))
-    assert np.abs(ex.simulator.run(0.3).tau).max() > 50.0
-    assert np.abs(limited.run(0.3).tau).max() == pytest.approx(50.0)
+def test_the_torque_limit_is_fixed_in_the_law_when_it_is_built(rail):
+    """The limit is the law's own (a real robot's loop has it too): one law, one limit, whatever runs it."""
+    target = ForceTarget("force", [-5.0, 0.0, 0.0])
+    free = make_controller("fic", rail.copy(), target, 1e-3, K_I=115.0)
+    limited = make_controller("fic", rail.copy(), target, 1e-3, K_I=115.0, torque_limit=[50.0])
+    assert free.limit is None and limited.limit.tolist() == [50.0]
+    assert np.abs(Simulator(rail, free, physics_dt=5e-5).run(0.3).tau).max() > 50.0
+    assert np.abs(Simulator(rail, limited, physics_dt=5e-5).run(0.3).tau).max() == pytest.approx(50.0)
+    with pytest.raises(ConfigError, match=r"torque_limit must be 'none', 'urdf' or 1 values > 0 \[N m\] \(one per joint\); got \[50.0, 1.0\]"):
+        make_controller("fic", rail.copy(), target, 1e-3, K_I=1.0, torque_limit=[50.0, 1.0])
+
+
+def test_a_start_outside_the_joint_limits_is_refused_by_name(panda):
+    ctrl = make_controller("none", panda.copy(), ForceTarget("torque", np.zeros(7)), 1e-3, K_I=0.0)
+    q0 = panda.q_ref.copy()
+    q0[3] = 10.0
+    with pytest.raises(ConfigError, match=r"q0: joint 'panda_joint4' is at 10, outside its URDF limits \[-3.0718, -0.0698\]"):
+        Simulator(panda, ctrl, physics_dt=1e-4).run(0.1, q0)
+
+
+def test_the_plant_stops_a_joint_at_its_urdf_limit(panda):
+    """With no control the Panda falls; its joints stop a few milliradians beyond their limits, never far past."""
+    ctrl = make_controller("none", panda.copy(), ForceTarget("torque", np.zeros(7)), 1e-3, K_I=0.0)
+    sim = Simulator(panda, ctrl, physics_dt=1e-4)
+    traj = sim.run(1.5)
+    lim = sim.limits
+    x = traj.q[:, lim.q_index]
+    over = np.maximum(x - lim.upper, lim.lower - x).max()
+    assert over > 0.0  # it reached a stop ...
+    assert over < 0.05  # ... which held it within 0.05 rad (the stop's stiffness is M_jj (0.05 / h)^2)
+    free = Simulator(panda, ctrl, physics_dt=1e-4, joint_stops=False).run(1.5)
+    assert np.maximum(free.q[:, lim.q_index] - lim.upper, lim.lower - free.q[:, lim.q_index]).max() > 0.2
 
 
 def test_zero_infinite_and_huge_effort_limits_mean_no_limit():

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import panda_experiment
 
-from defic_arm.analysis import null_space_drift, summarize
+from defic_arm.analysis import summarize
 from defic_arm.errors import ConfigError
 from defic_arm.studies.dob import frequency_response, step_rejection
 from defic_arm.studies.mismatch import ki_sweep
@@ -76,6 +76,13 @@ def test_mismatched_masses_need_a_higher_k_i_and_a_simplified_nominal_model_stil
             assert p.settling_time is not None and p.settling_time < 1.0, (mismatch, p)
 
 
+def test_a_damped_approach_and_the_motion_task_make_every_mismatch_harmless():
+    """As shipped (0.1 m/s approach, motion subspace held), every mismatch settles within 1 s at K_I = 10 and 200."""
+    for mismatch in ("masses x0.7", "payload 1 kg", "diagonal inertia"):
+        for p in ki_sweep(mismatch, [10.0, 200.0], setting="shipped"):
+            assert abs(p.final_force_error) < 1e-3 and p.settling_time is not None and p.settling_time < 1.0, p
+
+
 def test_an_unmodelled_payload_bounds_the_usable_k_i():
     """A 1 kg payload the nominal model ignores: DEFIC settles at K_I = 25 but chatters on the wall at K_I = 100."""
     low, high = ki_sweep("payload 1 kg", [25.0, 100.0])
@@ -100,24 +107,20 @@ def test_a_physics_step_too_large_for_the_coulomb_slope_is_refused():
         panda_experiment(["disturbance.coulomb=50.0"])
 
 
-def test_active_damping_removes_tangential_and_null_space_drift():
-    """On a frictionless wall pure DEFIC slides and its redundant joint wanders; task damping plus null-space
-    damping stop both, without changing the force it settles to."""
-    frictionless = ["surface.friction=0.0", "simulation.duration=2.0"]
-    pure = panda_experiment(frictionless, "defic")
-    damped = panda_experiment([*frictionless, "controller.null_damping=2.0"], "defic_ad")
-    runs = {"defic": (pure, pure.run()), "defic_ad": (damped, damped.run())}
-    drift = {}
-    for name, (ex, traj) in runs.items():
-        s = summarize(traj)
-        drift[name] = (s.tangential_drift, null_space_drift(ex.plant, traj, after=s.settling_time or 0.0))
-        print(
-            f"{name}: tangential drift {drift[name][0] * 1e3:.2f} mm, null-space drift {drift[name][1]:.4f} rad, "
-            f"final force {s.final_force:.3f} N"
-        )
-        assert abs(s.final_force_error_rel) < 0.02
-    assert drift["defic_ad"][0] < 0.25 * drift["defic"][0]
-    assert drift["defic_ad"][1] < 0.25 * drift["defic"][1]
+def test_the_motion_task_brings_every_joint_to_rest_where_pure_defic_drifts():
+    """Pure DEFIC (17) has neither stiffness nor damping on the motions that keep the contact point still: on the
+    wall the Panda keeps moving. With the motion task (tangent, orientation, posture inside the law) every joint
+    speed falls below 1e-4 rad/s within 3 s, and the force still settles exactly."""
+    pure = panda_experiment(["motion.enabled=false", "simulation.duration=4.0"], "defic").run()
+    held = panda_experiment(["simulation.duration=4.0"], "defic").run()
+    late = pure.t >= 3.0
+    print(
+        f"max joint speed after 3 s: {np.abs(pure.v[late]).max():.3g} rad/s pure, "
+        f"{np.abs(held.v[late]).max():.3g} rad/s with the motion task"
+    )
+    assert np.abs(pure.v[late]).max() > 1e-2
+    assert np.abs(held.v[late]).max() < 1e-4
+    assert abs(summarize(held).final_force_error_rel) < 1e-4
 
 
 def test_payload_adds_its_mass_at_the_tool(panda):

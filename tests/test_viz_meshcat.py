@@ -29,7 +29,7 @@ from defic_arm.targets.force import ForceTarget
 from defic_arm.trajectory import Trajectory
 from defic_arm.viz import build_animation, export_html, show
 from defic_arm.viz.animation import ARROW_HEAD_LENGTH, frame_samples
-from defic_arm.viz.live import stop_server
+from defic_arm.viz import live
 
 #: URLs that a page may contain without needing the network: XML namespace names, never fetched.
 NAMESPACE_URLS = {"http://www.w3.org/1999/xhtml", "http://www.collada.org/2005/11/COLLADASchema"}
@@ -210,18 +210,44 @@ def test_trajectory_of_another_robot_is_refused(panda: Robot, kinova: Robot, pan
 
 
 # ---------------------------------------------------------------------------------------------- the live viewer
-def test_show_serves_the_viewer_and_stops(
+def test_show_serves_the_viewer_on_the_loopback_only_and_stops(
     panda: Robot, panda_run: Trajectory, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    """The live server listens on 127.0.0.1 only (never every interface), is reused, and stops when asked."""
+    import psutil
+
     vis = show(panda, panda_run.slice(50))
     try:
-        url = vis.url()
-        assert url in capsys.readouterr().out
-        with urllib.request.urlopen(url, timeout=10) as reply:  # the local server only
+        server = live.start_server()
+        assert server.web_url in capsys.readouterr().out
+        with urllib.request.urlopen(server.web_url, timeout=10) as reply:
             assert reply.status == 200 and b"meshcat" in reply.read().lower()
+        listening = [c.laddr.ip for c in psutil.Process(server.process.pid).net_connections() if c.status == "LISTEN"]
+        assert listening and set(listening) <= {"127.0.0.1"}, listening
+        show(panda, panda_run.slice(20))
+        assert live.start_server() is server  # one server, reused
     finally:
-        stop_server(vis)
-    assert vis.window.server_proc.poll() is not None
+        live.stop_servers()
+    assert server.process.poll() is not None
+
+
+def test_the_server_dies_with_the_process_that_started_it() -> None:
+    """SIGKILL the parent: its meshcat server exits within a few seconds and frees its port."""
+    import psutil
+
+    code = "from defic_arm.viz import live; s = live.start_server(); print(s.process.pid, flush=True); import time; time.sleep(60)"
+    parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        pid = int(parent.stdout.readline())
+        assert psutil.pid_exists(pid)
+        parent.kill()
+        parent.wait()
+        deadline = time.monotonic() + 10.0
+        while psutil.pid_exists(pid) and psutil.Process(pid).status() != psutil.STATUS_ZOMBIE:
+            assert time.monotonic() < deadline, "the meshcat server outlived its parent"
+            time.sleep(0.1)
+    finally:
+        parent.kill()
 
 
 # ---------------------------------------------------------------------------------------------- a real browser

@@ -3,9 +3,16 @@
 The plant and the controller's nominal model differ (:data:`MISMATCHES`): scaled link masses and inertias,
 an unmodelled payload at the tool, the diagonal nominal inertia the paper suggests, no Coriolis model. For
 each, :func:`ki_sweep` runs the Panda pressing on its wall (``robots/panda_wall.toml``, DEFIC with task-space
-active damping) over a range of ``K_I`` and reports the steady force error and the settling time. The
-integral action leaves no steady error whatever the mismatch; what ``K_I`` buys is how fast the observer
-makes up for it.
+active damping) over a range of ``K_I`` and reports the steady force error and the settling time, in one of
+two settings (:data:`SETTINGS`):
+
+- ``"paper"``: the paper's free approach (no approach damping) and no motion task. The integral action leaves
+  no steady error once it settles; what ``K_I`` buys is how fast the observer makes up for the mismatch:
+  masses x0.7 need ``K_I >= 100`` to settle in 2 s, an unmodelled 1 kg payload settles at ``K_I = 25`` but
+  chatters on the wall at ``K_I = 100``.
+- ``"shipped"``: the scenario as shipped, approaching at 0.1 m/s with its motion subspace held. Every mismatch
+  settles in under 0.8 s at every ``K_I`` from 10 to 200: a slow, damped touch leaves the observer little to
+  make up for.
 """
 
 from __future__ import annotations
@@ -50,10 +57,20 @@ class SweepPoint:
     diverged: bool
 
 
-def ki_sweep(mismatch: str, gains: list[float], duration: float = 2.0) -> list[SweepPoint]:
-    """Run the Panda on its wall under one mismatch for each ``K_I``."""
+#: The two settings of :func:`ki_sweep`, as changes to ``panda_wall``.
+SETTINGS: dict[str, dict[str, dict[str, Any]]] = {
+    "paper": {"task": {"approach_speed": None}, "motion": {"enabled": False}},
+    "shipped": {},
+}
+
+
+def ki_sweep(mismatch: str, gains: list[float], duration: float = 2.0, setting: str = "paper") -> list[SweepPoint]:
+    """Run the Panda on its wall under one mismatch for each ``K_I``, in one of :data:`SETTINGS`."""
     points = []
-    base = load_scenario("panda_wall").replace(simulation={"duration": duration}, **MISMATCHES[mismatch])
+    changes: dict[str, dict[str, Any]] = {"simulation": {"duration": duration}}
+    for section, values in (*SETTINGS[setting].items(), *MISMATCHES[mismatch].items()):
+        changes.setdefault(section, {}).update(values)
+    base = load_scenario("panda_wall").replace(**changes)
     for K_I in gains:
         experiment = build(base.replace(controller={"K_I": float(K_I)}), controller="defic_ad")
         try:

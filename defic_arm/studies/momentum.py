@@ -37,13 +37,17 @@ class MomentumRow:
 def compare(scenarios: tuple[str, ...] = ARM_SCENARIOS, law: str = "defic") -> list[MomentumRow]:
     """Run each scenario with both momentum forms and measure them.
 
-    ``law`` is plain DEFIC by default: the closed loop of ``defic_ad`` is (17) plus its damping ``B qd``, which
-    would show in the residual of (17).
+    ``law`` is plain DEFIC by default, without the motion task and the approach damping: the closed loop of
+    ``defic_ad`` is (17) plus its damping ``B qd``, and a motion task adds its own terms, which would show in the
+    residual of (17).
     """
     rows = []
     for name in scenarios:
         for momentum in ("paper", "exact"):
-            ex = build(load_scenario(name).replace(controller={"momentum": momentum}), controller=law)
+            scenario = load_scenario(name).replace(
+                controller={"momentum": momentum}, motion={"enabled": False}, task={"approach_speed": None}
+            )  # the paper's closed loop (17): no motion task, no approach damping in it
+            ex = build(scenario, controller=law)
             traj = ex.run()
             rows.append(MomentumRow(name, momentum, residual_phases(ex.plant, traj), summarize(traj).final_force_error))
     return rows

@@ -46,6 +46,8 @@ def surface_from_description(description: dict[str, Any]) -> Surface:
                 params["file"], scale=params.get("scale", 1.0), position=params.get("position"),
                 rpy=params.get("rpy"), up=up,
             )
+        if "vertices" not in params or "triangles" not in params:
+            raise ConfigError(f"a mesh description needs a 'file' or 'vertices' and 'triangles', got {description!r}")
         return Mesh(params["vertices"], params["triangles"], up=up)
     try:
         return SURFACES[kind](**params)

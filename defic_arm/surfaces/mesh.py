@@ -7,10 +7,12 @@ to: the winding order (counter-clockwise seen from outside), or, when ``up`` is 
 Queries use coal (the collision library that the pin wheel installs): the distance from ``p`` to the mesh
 and its nearest point ``c`` come from ``coal.distance`` between a point-sized sphere at ``p`` and the mesh's
 bounding-volume hierarchy; the sign is that of ``(p - c) . n_T`` with ``n_T`` the normal of the nearest
-triangle, and the outward normal is ``sign * (p - c) / |p - c|`` (the gradient of the distance, which turns
-smoothly around the mesh's edges), or ``n_T`` where ``p`` is on the mesh. Inside a closed mesh, or under a
-sheet, the distance is the depth below the nearest triangle: valid as long as the tip does not sink past the
-sheet's thickness, which a contact stiff enough for the task never lets it.
+triangle (or, where ``c`` is on an edge or a corner, its pseudonormal: the sum of the faces' normals at an
+edge, their angle-weighted sum at a corner, which a sharp edge needs), and the outward normal is
+``sign * (p - c) / |p - c|`` (the gradient of the distance, which turns smoothly around the mesh's edges), or
+``n_T`` where ``p`` is on the mesh. Inside a closed mesh, or under a sheet, the distance is the depth below the
+nearest triangle: valid as long as the tip does not sink past the sheet's thickness, which a contact stiff
+enough for the task never lets it.
 """
 
 from __future__ import annotations
@@ -83,6 +85,21 @@ class Mesh(Surface):
             np.add.at(vertex_normals, T[:, k], normals * area2[:, None])
         vertex_normals /= np.maximum(np.linalg.norm(vertex_normals, axis=1), 1e-300)[:, None]
         object.__setattr__(self, "vertex_normals", vertex_normals)
+        # the sign where the nearest point is on an edge or a corner comes from its pseudonormal (the sum of the
+        # faces' normals at an edge, their angle-weighted sum at a corner: Baerentzen and Aanaes, 2005); one
+        # adjacent face's normal can point away from p there (a sharp edge)
+        edges = np.sort(np.stack([T[:, [1, 2, 0]], T[:, [2, 0, 1]]], axis=-1), axis=-1).reshape(-1, 2)
+        _, inverse = np.unique(edges, axis=0, return_inverse=True)
+        inverse = inverse.reshape(-1)
+        edge_sum = np.zeros((inverse.max() + 1, 3))
+        np.add.at(edge_sum, inverse, np.repeat(normals, 3, axis=0))
+        object.__setattr__(self, "_edge_normals", edge_sum[inverse].reshape(len(T), 3, 3))  # edge opposite corner k
+        corner_normals = np.zeros_like(V)
+        for k in range(3):
+            e1, e2 = V[T[:, (k + 1) % 3]] - V[T[:, k]], V[T[:, (k + 2) % 3]] - V[T[:, k]]
+            cos = np.sum(e1 * e2, axis=1) / (np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1))
+            np.add.at(corner_normals, T[:, k], normals * np.arccos(np.clip(cos, -1.0, 1.0))[:, None])
+        object.__setattr__(self, "_corner_normals", corner_normals)
         bvh = coal.BVHModelOBBRSS()
         bvh.beginModel(len(T), len(V))
         bvh.addVertices(V)
@@ -140,7 +157,10 @@ class Mesh(Surface):
         n_tri = self.triangle_normals[tri]  # type: ignore[attr-defined]
         dx, dy, dz = (p - c).tolist()
         r = math.sqrt(dx * dx + dy * dy + dz * dz)
-        sign = 1.0 if dx * n_tri[0] + dy * n_tri[1] + dz * n_tri[2] >= 0.0 else -1.0
+        dot = dx * n_tri[0] + dy * n_tri[1] + dz * n_tri[2]
+        if abs(dot) < r * (1.0 - 1e-9):  # p - c not along n_tri: c is on an edge or a corner of the triangle
+            dot = float((p - c) @ self._pseudonormal(tri, c))
+        sign = 1.0 if dot >= 0.0 else -1.0
         del dist  # the unsigned distance is r (coal's is r minus the point sphere's radius)
         if self.smooth:
             return sign * r, self._phong(tri, c)
@@ -148,8 +168,18 @@ class Mesh(Surface):
             return 0.0, n_tri
         return sign * r, np.array((sign * dx / r, sign * dy / r, sign * dz / r))
 
-    def _phong(self, tri: int, c: np.ndarray) -> np.ndarray:
-        """The vertex normals of triangle ``tri`` interpolated at its point ``c`` (barycentric), normalised."""
+    def _pseudonormal(self, tri: int, c: np.ndarray) -> np.ndarray:
+        """The pseudonormal at the point ``c`` of triangle ``tri``: of its corner, its edge, or its face."""
+        w = self._barycentric(tri, c)
+        small = np.abs(w) < 1e-9
+        if np.count_nonzero(small) >= 2:
+            return self._corner_normals[self.triangles[tri, int(np.argmax(w))]]  # type: ignore[attr-defined]
+        if np.count_nonzero(small) == 1:
+            return self._edge_normals[tri, int(np.argmax(small))]  # type: ignore[attr-defined]
+        return self.triangle_normals[tri]  # type: ignore[attr-defined]
+
+    def _barycentric(self, tri: int, c: np.ndarray) -> np.ndarray:
+        """The barycentric coordinates (3,) of the point ``c`` in triangle ``tri``'s plane."""
         a, b, d = self.vertices[self.triangles[tri]]
         v0, v1, v2 = b - a, d - a, c - a
         d00, d01, d11 = v0 @ v0, v0 @ v1, v1 @ v1
@@ -157,7 +187,11 @@ class Mesh(Surface):
         den = d00 * d11 - d01 * d01
         w1 = (d11 * d20 - d01 * d21) / den
         w2 = (d00 * d21 - d01 * d20) / den
-        w = np.clip(np.array([1.0 - w1 - w2, w1, w2]), 0.0, 1.0)
+        return np.array([1.0 - w1 - w2, w1, w2])
+
+    def _phong(self, tri: int, c: np.ndarray) -> np.ndarray:
+        """The vertex normals of triangle ``tri`` interpolated at its point ``c`` (barycentric), normalised."""
+        w = np.clip(self._barycentric(tri, c), 0.0, 1.0)
         n = w @ self.vertex_normals[self.triangles[tri]]  # type: ignore[attr-defined]
         return n / np.linalg.norm(n)
 
