@@ -36,7 +36,8 @@ rad/s``) and below it, it reduces to ``s + K_I H(s) = 0``: the DOB loop ``K_I H(
   An approximation: it ignores the wall's resonance and holds while ``w`` is well below the sampling rates.
 - :attr:`Theory.sampled`: the exact linear answer. The closed loop of cart, wall, sensor and controller as the
   simulator steps it (semi-implicit Euler substeps, zero-order hold, delay line, hold, filter) is linear while
-  the wall presses; the gain at which its spectral radius reaches one is the small-signal limit. While the
+  the wall presses (:mod:`defic_arm.studies.rail_model`); the gain at which its spectral radius reaches one is
+  the small-signal limit. While the
   cart stays pressed this model reproduces the simulator to 1e-10 N.
 - :attr:`Theory.no_lift_off`: the step into the wall overshoots, and a sensor that lags lets it overshoot far
   enough for the rebound to lift the cart off. Contact then breaks the linear model: the cart bounces, and the
@@ -62,6 +63,8 @@ from defic_arm.experiment import Experiment, build
 from defic_arm.paper import rail_scenario
 from defic_arm.sensor import SensorSpec
 from defic_arm.simulator import Simulator
+from defic_arm.studies import rail_model
+from defic_arm.studies.rail_model import RailLoop, rail_loop, sensor_steps
 from defic_arm.validation import positive
 
 #: Peak of the force error in the window, in standard deviations of the linear loop's noise response, that
@@ -183,7 +186,7 @@ def run_verdict(sensor: SensorSpec, K_I: float, criterion: StabilityCriterion = 
         traj = sim.run(criterion.duration, ex.q0, meta={"study": "sensor_stability"})
     except SimulationDivergedError as err:
         return Verdict(K_I=K_I, stable=False, max_error=math.inf, diverged_at=err.time)
-    f_des = _desired_force(ex)
+    f_des = rail_loop(ex).f_des
     last = traj.t >= traj.t[-1] - criterion.window
     max_error = float(np.abs(traj.f_ext[last, 0] - f_des).max())
     return Verdict(K_I=K_I, stable=max_error <= criterion.band * abs(f_des), max_error=max_error)
@@ -234,17 +237,9 @@ def pure_delay_limit(delay: float) -> float:
     return math.pi / (2.0 * positive("delay", delay))
 
 
-def _sensor_steps(sensor: SensorSpec, dt: float) -> tuple[int, int, float]:
-    """Delay in ticks, hold in ticks and filter coefficient, as :class:`~defic_arm.sensor.ForceSensor` has them."""
-    delay = round(sensor.delay / dt)
-    hold = 1 if sensor.rate_hz is None else max(1, round(1.0 / (sensor.rate_hz * dt)))
-    alpha = 1.0 if sensor.cutoff_hz is None else 1.0 - math.exp(-2.0 * math.pi * sensor.cutoff_hz * dt)
-    return delay, hold, alpha
-
-
 def total_delay(sensor: SensorSpec, dt: float) -> float:
     """``tau_d + 1.5 dt + (N - 1) dt / 2`` [s]: the delay, the controller's sampling lag and the sensor's hold."""
-    delay, hold, _ = _sensor_steps(sensor, dt)
+    delay, hold, _ = sensor_steps(sensor, dt)
     return delay * dt + 1.5 * dt + (hold - 1) * dt / 2.0
 
 
@@ -263,145 +258,27 @@ def continuous_limit(sensor: SensorSpec, dt: float) -> float:
     return w * (1.0 if math.isinf(wc) else math.hypot(1.0, w / wc))
 
 
-@dataclass(frozen=True)
-class _RailLoop:
-    """The rail's linear data: masses [kg], wall stiffness [N/m] and damping [N s/m], steps [s], f_des [N]."""
-
-    mass: float
-    mass_hat: float
-    stiffness: float
-    damping: float
-    physics_dt: float
-    substeps: int
-    dt: float
-    f_des: float
+def _rail_loop() -> RailLoop:
+    return rail_loop(_experiment(115.0))
 
 
-def _rail_loop() -> _RailLoop:
-    ex = _experiment(115.0)
-    sim = ex.simulator
-    n = sim.contact.surface.normal_at(ex.plant.frame_position(ex.q0))
-    return _RailLoop(
-        mass=float(ex.plant.apparent_mass(ex.q0, n)),
-        mass_hat=float(ex.controller.robot.apparent_mass(ex.q0, n)),
-        stiffness=float(sim.contact.stiffness),
-        damping=float(sim.contact_damping),
-        physics_dt=sim.physics_dt,
-        substeps=sim.substeps,
-        dt=sim.control_dt,
-        f_des=_desired_force(ex),
-    )
+def spectral_radius(K_I: float, sensor: SensorSpec, loop: RailLoop | None = None) -> float:
+    """Per-tick spectral radius of the rail's sampled loop with this sensor (:mod:`~defic_arm.studies.rail_model`)."""
+    return rail_model.spectral_radius(K_I, sensor, loop or _rail_loop())
 
 
-def _desired_force(ex: Experiment) -> float:
-    """The rail's desired contact force ``f_des`` along +x [N] (negative: the wall is at +x)."""
-    n = ex.simulator.contact.surface.normal_at(ex.plant.frame_position(ex.q0))
-    return float(ex.controller.task.nominal_force() * n[0])
+def linear_step_response(K_I: float, sensor: SensorSpec, duration: float, loop: RailLoop | None = None) -> np.ndarray:
+    """The linear loop's contact force from the study's start (:func:`~defic_arm.studies.rail_model.linear_step_response`)."""
+    return rail_model.linear_step_response(K_I, sensor, duration, loop or _rail_loop())
 
 
-def _substep_map(loop: _RailLoop) -> tuple[np.ndarray, np.ndarray]:
-    """``(P, B)``: ``(x, v)`` after the substeps of one control period under a held force ``u``, ``P (x, v) + B u``.
-
-    One semi-implicit Euler substep in contact: ``v' = v + h (u - k x - c v) / m``, ``x' = x + h v'``.
-    """
-    m, k, c, h = loop.mass, loop.stiffness, loop.damping, loop.physics_dt
-    a = np.array([[1.0 - h * h * k / m, h * (1.0 - h * c / m)], [-h * k / m, 1.0 - h * c / m]])
-    b = np.array([h * h / m, h / m])
-    P, B = np.eye(2), np.zeros(2)
-    for _ in range(loop.substeps):
-        P, B = a @ P, a @ B + b
-    return P, B
-
-
-def _tick_map(K_I: float, loop: _RailLoop, delay: int, alpha: float, sample: bool) -> tuple[np.ndarray, np.ndarray]:
-    """``(A, b)``: the loop's state over one control tick, ``A X + b w`` for a noise sample ``w`` [N].
-
-    State, in deviations from the pressed equilibrium (penetration ``-f_des / k``, ``z = 0``, readings
-    ``f_des``): ``[x, v, z, line_1..line_delay, held, y]``, with ``x`` the cart's penetration into the wall,
-    ``z`` the force integral, ``line`` the delay line (oldest first), ``held`` the sample and ``y`` the filter's
-    output. Per tick, as :class:`~defic_arm.simulator.Simulator` and :class:`~defic_arm.controllers.defic.DEFIC`
-    do it: ``f = -k x - c v``; the sensor shifts its line, samples (if ``sample``: ``held = delayed + w``) and
-    filters; the output is ``u = -K_I (m_hat v + z)`` with ``z`` before this tick's update
-    ``z += dt (f_des - y)``; then the substeps.
-    """
-    P, B = _substep_map(loop)
-    n = 3 + delay + 2
-    ix, iv, iz, iheld, iy = 0, 1, 2, 3 + delay, 4 + delay
-    e = np.eye(n)
-    force = -loop.stiffness * e[ix] - loop.damping * e[iv]
-    A, b = np.zeros((n, n)), np.zeros(n)
-    if delay:
-        delayed = e[3]  # the oldest entry
-        A[3 : 3 + delay - 1, 4 : 4 + delay - 1] = np.eye(delay - 1)
-        A[3 + delay - 1] = force
-    else:
-        delayed = force
-    A[iheld] = delayed if sample else e[iheld]
-    b[iheld] = 1.0 if sample else 0.0
-    A[iy], b[iy] = (1.0 - alpha) * e[iy] + alpha * A[iheld], alpha * b[iheld]
-    A[iz], b[iz] = e[iz] - loop.dt * A[iy], -loop.dt * b[iy]
-    u = -K_I * (loop.mass_hat * e[iv] + e[iz])
-    A[[ix, iv]] = P @ e[[ix, iv]] + np.outer(B, u)
-    return A, b
-
-
-def _period_map(K_I: float, loop: _RailLoop, delay: int, hold: int, alpha: float) -> tuple[np.ndarray, np.ndarray]:
-    """The loop's map over one hold period (a sampling tick, then ``hold - 1`` that keep the sample), ``(A, b)``."""
-    A, b = _tick_map(K_I, loop, delay, alpha, sample=True)
-    if hold > 1:
-        keep = np.linalg.matrix_power(_tick_map(K_I, loop, delay, alpha, sample=False)[0], hold - 1)
-        A, b = keep @ A, keep @ b
-    return A, b
-
-
-def spectral_radius(K_I: float, sensor: SensorSpec, loop: _RailLoop | None = None) -> float:
-    """Per-tick spectral radius of the sampled linear loop: below 1 exactly when it is stable."""
-    loop = loop or _rail_loop()
-    delay, hold, alpha = _sensor_steps(sensor, loop.dt)
-    A, _ = _period_map(K_I, loop, delay, hold, alpha)
-    return float(np.abs(np.linalg.eigvals(A)).max()) ** (1.0 / hold)
-
-
-def linear_step_response(K_I: float, sensor: SensorSpec, duration: float, loop: _RailLoop | None = None) -> np.ndarray:
-    """The contact force [N] at each control tick of the linear loop, from the simulator's start (no noise).
-
-    The start: touching the wall with no force, every reading zero, ``z = 0``. The linear model lets the wall
-    pull (a positive force), which the real contact cannot: where this is positive the cart has lifted off.
-    """
-    loop = loop or _rail_loop()
-    delay, hold, alpha = _sensor_steps(sensor, loop.dt)
-    sample, _ = _tick_map(K_I, loop, delay, alpha, sample=True)
-    keep, _ = _tick_map(K_I, loop, delay, alpha, sample=False)
-    X = np.full(3 + delay + 2, -loop.f_des)  # readings of zero are -f_des off the equilibrium's
-    X[:3] = (loop.f_des / loop.stiffness, 0.0, 0.0)  # penetration 0 is f_des / k off the equilibrium's
-    n = round(duration / loop.dt) + 1
-    out = np.empty(n)
-    for k in range(n):
-        out[k] = loop.f_des - loop.stiffness * X[0] - loop.damping * X[1]
-        X = (sample if k % hold == 0 else keep) @ X
-    return out
-
-
-def noise_force_std(K_I: float, sensor: SensorSpec, loop: _RailLoop | None = None) -> float:
-    """Stationary standard deviation [N] of the contact force driven by the sensor's noise (its x component).
-
-    The discrete Lyapunov sum ``S = sum_j A^j Q (A^j)^T`` over hold periods (sampling instants), by doubling.
-    """
-    loop = loop or _rail_loop()
-    delay, hold, alpha = _sensor_steps(sensor, loop.dt)
-    A, b = _period_map(K_I, loop, delay, hold, alpha)
-    std = float(np.broadcast_to(np.asarray(sensor.noise_std, dtype=float), (6,))[0])
-    S = std**2 * np.outer(b, b)
-    for _ in range(60):  # after j doublings S sums 2**j periods
-        S = S + A @ S @ A.T
-        A = A @ A
-    c = np.zeros(len(b))
-    c[:2] = (-loop.stiffness, -loop.damping)
-    return math.sqrt(max(float(c @ S @ c), 0.0))
+def noise_force_std(K_I: float, sensor: SensorSpec, loop: RailLoop | None = None) -> float:
+    """The noise-driven contact force's standard deviation [N] (:func:`~defic_arm.studies.rail_model.noise_force_std`)."""
+    return rail_model.noise_force_std(K_I, sensor, loop or _rail_loop())
 
 
 def sampled_limit(
-    sensor: SensorSpec, loop: _RailLoop | None = None, bracket: tuple[float, float] = (1.0, 1e5)
+    sensor: SensorSpec, loop: RailLoop | None = None, bracket: tuple[float, float] = (1.0, 1e5)
 ) -> float:
     """The lowest gain in ``bracket`` at which the sampled linear loop's spectral radius reaches one [1/s].
 
