@@ -103,7 +103,7 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
         direction = -unit_vector("surface.normal", sc.normal)
     elif sc.direction != "auto":
         direction = unit_vector("surface.direction", sc.direction)
-    posture = choose_posture(plant, direction, given_q0) if sc.enabled else None
+    posture = choose_posture(plant, direction, given_q0, _scenario_force(scenario)) if sc.enabled else None
     q0 = posture.q if posture is not None else (plant.q_ref if given_q0 is None else given_q0)
     limits.check_inside(q0, "the start posture q0")
     sim = scenario.simulation
@@ -175,6 +175,16 @@ def _check_cost(cost: Cost, max_steps: float, max_log_mb: float) -> None:
             f"the run's log would take {cost.log_bytes / 1024**2:.4g} MB, above simulation.max_log_mb={max_log_mb:g}: "
             "shorten simulation.duration or raise simulation.max_log_mb if you mean it"
         )
+
+
+def _scenario_force(scenario: Scenario) -> float:
+    """The normal force [N] a scenario presses with, before anything is built (0 for a fixed target)."""
+    tc = scenario.task
+    if tc.f_des is not None:
+        return 0.0
+    if tc.profile is not None:
+        return _profile(tc, scenario).sample(np.linspace(0.0, 1.0, 101)).max()
+    return float(tc.force or 0.0)
 
 
 def _pressing_force(task: Task) -> float:

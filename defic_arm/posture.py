@@ -7,7 +7,10 @@ The rules, in order:
    joints or more, which must hold the tool's orientation too; its translational rows otherwise) is at least
    :data:`CLEAR_RATIO` of the best one found among :data:`N_CANDIDATES` seeded random postures within the
    joint limits. Otherwise the best of those candidates. Same robot, same posture: the search is seeded.
-2. **Direction.** The surface lies along the given direction from the tool (default: below it, ``-z``, a
+2. **Torque.** With a pressing force given, the posture must hold it: the static torque ``g(q) + J_v^T f d``
+   within :data:`TORQUE_MARGIN` of every joint's effort limit (an arm whose reference posture cannot press
+   that hard starts from the best-conditioned searched posture that can).
+3. **Direction.** The surface lies along the given direction from the tool (default: below it, ``-z``, a
    table). If the arm cannot push that way from the posture (apparent mass along it above
    :data:`MAX_APPARENT_MASS` times the smallest one over the axis directions: a planar arm and a vertical
    push), the first axis direction of :data:`FALLBACK_DIRECTIONS` it can push along is used instead, unless
@@ -25,6 +28,9 @@ from defic_arm.errors import ConfigError
 from defic_arm.robot import Robot
 
 CLEAR_RATIO = 0.5
+
+#: The share of each joint's effort limit that the static torque of the push may take at the start posture.
+TORQUE_MARGIN = 0.5
 N_CANDIDATES = 256
 MAX_APPARENT_MASS = 20.0
 FALLBACK_DIRECTIONS = ((0, 0, -1), (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1))
@@ -80,18 +86,37 @@ def _candidates(robot: Robot, n: int) -> list[np.ndarray]:
     return out
 
 
-def choose_posture(robot: Robot, direction: np.ndarray | None = None, q: np.ndarray | None = None) -> Posture:
+def _holds(robot: Robot, q: np.ndarray, direction: np.ndarray, force: float) -> bool:
+    """Whether the static torque of pressing ``force`` [N] along ``direction`` at ``q``, ``g(q) + J_v^T (f d)``,
+    stays within :data:`TORQUE_MARGIN` of every joint's effort limit."""
+    J = robot.frame_jacobian(q)[:3]
+    tau = robot.gravity(q) + force * (J.T @ direction)
+    return bool(np.all(np.abs(tau) <= TORQUE_MARGIN * robot.effort_limit))
+
+
+def choose_posture(
+    robot: Robot, direction: np.ndarray | None = None, q: np.ndarray | None = None, force: float = 0.0
+) -> Posture:
     """Apply the module's rules; ``direction=None`` means the default (a table below) with fallbacks.
+
+    With a pressing ``force`` [N], a searched posture must also hold it (rule 3 of the module docstring).
 
     Raises:
         ConfigError: The given direction cannot be pushed along from any posture tried.
     """
     candidates = _candidates(robot, N_CANDIDATES)
     if q is None:
+        push = np.asarray(direction if direction is not None else FALLBACK_DIRECTIONS[0], dtype=float)
+        push = push / np.linalg.norm(push)
         scores = [_sigma_min(robot, c) for c in candidates]
+        if force > 0.0:  # a posture from which the joints cannot hold the push is no candidate
+            held = [_holds(robot, c, push, force) for c in candidates]
+            if any(held):
+                scores = [s if h else -1.0 for s, h in zip(scores, held, strict=True)]
         best = int(np.argmax(scores))
         ref_score = _sigma_min(robot, robot.q_ref)
-        if ref_score >= CLEAR_RATIO * scores[best]:
+        ref_holds = force <= 0.0 or _holds(robot, robot.q_ref, push, force)
+        if ref_holds and ref_score >= CLEAR_RATIO * scores[best]:
             q, source, sigma = robot.q_ref.copy(), "reference", ref_score
         else:
             q, source, sigma = candidates[best], "search", scores[best]

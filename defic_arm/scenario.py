@@ -500,6 +500,9 @@ FOR_ROBOT_CONTROLLER: dict[str, Any] = {"name": "defic", "K_I": 50.0}
 #: How :meth:`Scenario.for_robot` starts pressing: the force rises over this time [s] (no torque jump at the start).
 FOR_ROBOT_RAMP = 0.3
 
+#: How long :meth:`Scenario.for_robot` runs [s]: the approach, the touch and the arm at rest.
+FOR_ROBOT_DURATION = 3.0
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -606,6 +609,7 @@ class Scenario:
             "task": {"force": None, "profile": ramp, "approach_speed": "auto"},
             "surface": {"friction": 0.3},
             "controller": dict(FOR_ROBOT_CONTROLLER),
+            "simulation": {"duration": FOR_ROBOT_DURATION},
         }
         if frame is not None:
             raw["robot"]["frame"] = frame

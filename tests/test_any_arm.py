@@ -12,6 +12,7 @@ from defic_arm.cli import main
 from defic_arm.errors import ConfigError, RobotLoadError
 from defic_arm.experiment import build
 from defic_arm.posture import choose_posture
+from defic_arm.outcome import classify
 from defic_arm.robot import Robot, describe_robots
 from defic_arm.scenario import Scenario
 
@@ -34,13 +35,22 @@ ARMS = [
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ARMS)
-def test_every_arm_settles_within_2_percent_of_the_desired_force(name):
-    traj = build(Scenario.for_robot(name)).run()
-    s = summarize(traj)
-    print(f"{name}: final {s.final_force:.4f} N, settled at {s.settling_time} s, drift {s.tangential_drift:.4f} m")
+def test_every_arm_settles_comes_to_rest_and_stays_inside_its_limits(name):
+    """With no configuration: the force within 2 % of the desired one, every joint below 1e-3 rad/s before the
+    end, no joint past its URDF position limit nor above its velocity limit at any sample."""
+    ex = build(Scenario.for_robot(name))
+    traj = ex.run()
+    s = summarize(traj, ex.plant)
+    print(
+        f"{name}: final {s.final_force:.4f} N, settled at {s.settling_time} s, at rest from {s.rest_time} s, "
+        f"velocity ratio {s.max_velocity_ratio:.3f}, drift {s.tangential_drift:.4f} m"
+    )
     assert abs(s.final_force_error_rel) < 0.02
     assert s.settling_time is not None and s.settling_time < traj.t[-1]
     assert s.tangential_drift < 0.02
+    assert s.rest_time is not None and s.rest_time < traj.t[-1]
+    assert s.time_at_position_limit == 0.0 and s.max_velocity_ratio < 1.0
+    assert classify(traj, s) == "settled"
 
 
 def test_the_simulate_command_runs_any_arm_with_no_scenario(tmp_path):

@@ -268,8 +268,8 @@ def auto_approach_speed(robot: Robot, q: np.ndarray, normal: np.ndarray, force: 
     """An approach speed [m/s] that the arm can take and the law can damp: ``"auto"``.
 
     :data:`AUTO_APPROACH_SPEED`, lowered so that no joint needs more than half its URDF velocity limit to move
-    the tool at that speed along the normal (``qd = J^+ n v``), and raised to at least ``2 f dt / m_n`` (so that
-    the damping ``f / v`` stays well inside the sampled loop's stability on a light arm).
+    the tool at that speed along the normal (``qd = J^+ n v``), and raised to at least ``1.1 f dt / m_n`` (so that
+    the damping ``f / v`` stays inside the sampled loop's stability, ``b dt / m_n <= 0.91``, on a light arm).
     """
     J = robot.frame_jacobian(q)[:3]
     qd = np.linalg.pinv(J, rcond=1e-8) @ normal  # joint speeds per m/s along the normal
@@ -278,7 +278,7 @@ def auto_approach_speed(robot: Robot, q: np.ndarray, normal: np.ndarray, force: 
     with np.errstate(divide="ignore"):
         bound = float(np.min(np.where(np.abs(qd) > 1e-12, 0.5 * vmax / np.abs(qd), np.inf)))
     speed = min(AUTO_APPROACH_SPEED, bound)
-    return max(speed, 2.0 * force * dt / robot.apparent_mass(q, normal))
+    return max(speed, 1.1 * force * dt / robot.apparent_mass(q, normal))
 
 
 #: The approach speed [m/s] that ``"auto"`` starts from.

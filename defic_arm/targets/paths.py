@@ -280,14 +280,15 @@ class Waypoints(PathSpec):
         for number, row in enumerate(csv.reader(text.splitlines()), start=1):
             if not row or row[0].strip().startswith("#"):
                 continue
+            values: list[float] | None = None
             try:
                 values = [float(c) for c in row]
                 if len(values) not in (2, 3) or (rows and len(values) != len(rows[0])):
                     raise ValueError(f"{len(values)} columns")
                 rows.append(values)
             except ValueError as err:
-                if number == 1 and not rows:
-                    continue  # a header line
+                if number == 1 and values is None:
+                    continue  # a header line: words, not numbers
                 raise ConfigError(
                     f"{str(path)!r} line {number}: expected 2 (u, v) or 3 (x, y, z) numbers [m], got {row!r} ({err})"
                 ) from err
@@ -435,7 +436,7 @@ def check_on_surface(geometry: Geometry, surface: Surface, level: float) -> None
     pts = geometry.points
     if isinstance(surface, Cylinder):
         axial = (pts - surface.point) @ surface.axis
-        bad = np.nonzero(np.abs(axial) > surface.length / 2)[0]
+        bad = np.nonzero(np.abs(axial) > surface.length / 2 + 1e-9)[0]  # 1 nm: a path that ends at the end is on it
         if bad.size:
             raise ConfigError(
                 f"the path leaves the cylinder: it reaches {axial[bad[0]]:+.4g} m along the axis from its centre, "

@@ -71,8 +71,8 @@ class ForceProfile(ABC):
         if bad.size:
             i = int(bad[0])
             raise ConfigError(
-                f"force profile {self.describe()} is {f[i]!r} N at t={t[i]:.6g} s: a normal force must be finite "
-                "and >= 0 (a surface can only push)"
+                f"force profile {self.describe()} is {float(f[i]):.6g} N at t={t[i]:.6g} s: a normal force must be "
+                "finite and >= 0 (a surface can only push)"
             )
 
     def mean(self, duration: float, dt: float) -> float:
@@ -252,7 +252,8 @@ class Table(ForceProfile):
         if np.any(self.values < 0):
             i = int(np.argmax(self.values < 0))
             raise ConfigError(
-                f"table value {self.values[i]!r} N at t={self.times[i]!r} s is negative (a surface can only push)"
+                f"table value {float(self.values[i])!r} N at t={float(self.times[i])!r} s is negative (a surface can "
+                "only push)"
             )
 
     @classmethod
@@ -273,13 +274,15 @@ class Table(ForceProfile):
         for number, row in enumerate(csv.reader(text.splitlines()), start=1):
             if not row or row[0].strip().startswith("#"):
                 continue
+            values: list[float] | None = None
             try:
-                if len(row) != 2:
-                    raise ValueError(f"{len(row)} columns")
-                rows.append((float(row[0]), float(row[1])))
+                values = [float(c) for c in row]
+                if len(values) != 2:
+                    raise ValueError(f"{len(values)} columns")
+                rows.append((values[0], values[1]))
             except ValueError as err:
-                if number == 1 and not rows:
-                    continue  # a header line
+                if number == 1 and values is None:
+                    continue  # a header line: words, not numbers
                 raise ConfigError(
                     f"{str(path)!r} line {number}: expected two numbers 'time [s], force [N]', got {row!r} ({err})"
                 ) from err
