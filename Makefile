@@ -31,6 +31,7 @@ bench: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check defic_arm tests
 	$(BIN)/ruff format --check defic_arm tests
+	$(BIN)/mypy defic_arm
 
 ## Debian's chromium for the browser test (installed only if missing, and only where apt-get may run)
 browser:

@@ -317,7 +317,8 @@ def _limit_measures(traj: Trajectory) -> tuple[float | None, int, int, tuple[str
         return ratio, over, 0, ()
     x = traj.q[:, np.asarray(pos["q_index"], dtype=int)]
     beyond = (x < np.asarray(pos["lower"]) - POSITION_TOLERANCE) | (x > np.asarray(pos["upper"]) + POSITION_TOLERANCE)
-    names = tuple(name for name, hit in zip(pos["names"], beyond.any(axis=0), strict=True) if hit)
+    hits = np.asarray(beyond.any(axis=0)).tolist()
+    names = tuple(name for name, hit in zip(pos["names"], hits, strict=True) if hit)
     return ratio, over, int(np.sum(beyond.any(axis=1))), names
 
 

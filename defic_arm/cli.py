@@ -147,7 +147,9 @@ def _simulate(args: argparse.Namespace) -> int:
         print(result.table())
         print(f"wrote {', '.join(str(p) for p in result.files)}")
     elif result.exit_status:
-        print(f"defic-arm: outcome {result.outcome}" + (f": {result.message}" if result.message else ""), file=sys.stderr)
+        print(
+            f"defic-arm: outcome {result.outcome}" + (f": {result.message}" if result.message else ""), file=sys.stderr
+        )
     return result.exit_status
 
 

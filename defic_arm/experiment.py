@@ -133,7 +133,12 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
         **scenario.controller.gains_for(name),
     )
     dc = scenario.disturbance
-    disturbance = Disturbance(wrench=dc.wrench, torque=dc.torque, viscous=dc.viscous, coulomb=dc.coulomb)
+    disturbance = Disturbance(
+        wrench=None if dc.wrench is None else np.array(dc.wrench),
+        torque=None if dc.torque is None else np.array(dc.torque),
+        viscous=dc.viscous,
+        coulomb=dc.coulomb,
+    )
     physics_dt = sim.physics_dt
     if physics_dt == "auto":
         force = _pressing_force(target)
@@ -248,7 +253,9 @@ def _surface(scenario: Scenario, plant: Robot, q0: np.ndarray, direction: np.nda
         surface: Surface = Sphere(np.array(sc.center) if sc.center is not None else origin, sc.radius)
     elif sc.kind == "cylinder":
         assert sc.radius is not None and sc.axis is not None
-        surface = Cylinder(np.array(sc.point) if sc.point is not None else origin, np.array(sc.axis), sc.radius, sc.length)
+        surface = Cylinder(
+            np.array(sc.point) if sc.point is not None else origin, np.array(sc.axis), sc.radius, sc.length
+        )
     elif sc.kind == "box":
         assert sc.size is not None
         surface = Box(np.array(sc.center) if sc.center is not None else origin, np.array(sc.size), np.array(sc.rpy))
@@ -299,7 +306,9 @@ def _profile(task: TaskSection, scenario: Scenario) -> ForceProfile:
     }[kind]
     unknown = sorted(set(params) - set(expected))
     if unknown:
-        raise ConfigError(f"task.profile.{unknown[0]} is not a parameter of a {kind} profile; it takes {', '.join(expected)}")
+        raise ConfigError(
+            f"task.profile.{unknown[0]} is not a parameter of a {kind} profile; it takes {', '.join(expected)}"
+        )
     try:
         if kind == "table" and "file" in params:
             if set(params) != {"file"}:

@@ -81,9 +81,6 @@ def write_json(path: str | os.PathLike[str], data: Any) -> Path:
     return path
 
 
-
-
-
 def check_output_folder(path: str | os.PathLike[str]) -> Path:
     """Make sure ``path`` is a folder this process can write into, before any work is done; return it.
 
@@ -129,7 +126,8 @@ class FolderLock:
         except OSError as err:
             os.close(fd)
             raise DeficArmError(
-                f"another defic-arm run is writing into {str(self.folder)!r} right now: wait for it, or give another --out"
+                f"another defic-arm run is writing into {str(self.folder)!r} right now: wait for it, or give "
+                "another --out"
             ) from err
         self._fd = fd
         return self
@@ -153,4 +151,6 @@ def remove_stale(folder: str | os.PathLike[str], names: list[str], keep: set[str
         with contextlib.suppress(OSError):
             stray.unlink()
     return removed
+
+
 __all__ = ["TEMP_SUFFIX", "FolderLock", "atomic_write", "check_output_folder", "remove_stale", "strict", "write_json"]

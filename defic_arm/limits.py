@@ -65,9 +65,7 @@ class JointLimits:
                 names.append(model.names[j])
         velocity = np.array(model.velocityLimit, dtype=float)
         velocity[(velocity <= 0) | (velocity > 1e300)] = np.inf
-        return cls(
-            np.array(qi, dtype=int), np.array(vi, dtype=int), np.array(lo), np.array(hi), tuple(names), velocity
-        )
+        return cls(np.array(qi, dtype=int), np.array(vi, dtype=int), np.array(lo), np.array(hi), tuple(names), velocity)
 
     def check_inside(self, q: np.ndarray, name: str = "q0") -> None:
         """Refuse a configuration outside the position limits, naming the joint, its value and its range.
@@ -111,8 +109,12 @@ class JointStops:
             return None
         xd = v[lim.v_index]
         push = np.zeros_like(x)
-        push[above] = np.minimum(0.0, -self.stiffness[above] * (x[above] - lim.upper[above]) - self.damping[above] * xd[above])
-        push[below] = np.maximum(0.0, -self.stiffness[below] * (x[below] - lim.lower[below]) - self.damping[below] * xd[below])
+        push[above] = np.minimum(
+            0.0, -self.stiffness[above] * (x[above] - lim.upper[above]) - self.damping[above] * xd[above]
+        )
+        push[below] = np.maximum(
+            0.0, -self.stiffness[below] * (x[below] - lim.lower[below]) - self.damping[below] * xd[below]
+        )
         out = np.zeros(v.shape[0])
         out[lim.v_index] = push
         return out

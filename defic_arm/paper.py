@@ -140,7 +140,11 @@ def comparison(curves: dict[str, Trajectory], p: TableI = TableI()) -> list[tupl
         s = summarize(d)
         accel = free_acceleration(d, 0.1, 0.7)
         rows += [
-            ("DEFIC free-motion acceleration [m/s^2]", cf.defic_acceleration, float(accel.mean()) if accel.size else None),
+            (
+                "DEFIC free-motion acceleration [m/s^2]",
+                cf.defic_acceleration,
+                float(accel.mean()) if accel.size else None,
+            ),
             ("DEFIC impact time [s]", cf.defic_impact_time, s.impact_time),
             ("DEFIC impact speed [m/s]", cf.defic_impact_speed, s.impact_speed),
             ("DEFIC final contact force [N]", abs(p.f_des), s.final_force),
@@ -166,7 +170,10 @@ def report(figure: int, curves: dict[str, Trajectory]) -> str:
     rows = comparison(curves)
     width = max(len(r[0]) for r in rows)
     p = TableI()
-    table = f"m = m_hat = {p.m_hat:g} kg, K_I = {p.K_I:g} 1/s, f_des = {p.f_des:g} N, gap {p.gap:g} m, dT = {p.dT * 1e3:g} ms"
+    table = (
+        f"m = m_hat = {p.m_hat:g} kg, K_I = {p.K_I:g} 1/s, f_des = {p.f_des:g} N, gap {p.gap:g} m, "
+        f"dT = {p.dT * 1e3:g} ms"
+    )
     lines = [_TITLES[figure], f"Table I ({table}): closed form beside simulation", ""]
     lines.append(f"{'quantity':<{width}}  {'closed form':>11}  {'simulated':>9}")
     for name, analytic, simulated in rows:

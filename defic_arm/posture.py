@@ -58,8 +58,11 @@ class Posture:
 
 
 def _sigma_min(robot: Robot, q: np.ndarray) -> float:
-    """The smallest singular value that matters: of the whole Jacobian on an arm of 6 joints or more (it must
-    hold the tool's orientation too), else of its translational rows."""
+    """The smallest singular value that matters.
+
+    Of the whole Jacobian on an arm of 6 joints or more (it must hold the tool's orientation too), else of its
+    translational rows.
+    """
     J = robot.frame_jacobian(q)
     if robot.nv >= 6:
         return float(np.linalg.svd(J, compute_uv=False)[5])
@@ -87,8 +90,10 @@ def _candidates(robot: Robot, n: int) -> list[np.ndarray]:
 
 
 def _holds(robot: Robot, q: np.ndarray, direction: np.ndarray, force: float) -> bool:
-    """Whether the static torque of pressing ``force`` [N] along ``direction`` at ``q``, ``g(q) + J_v^T (f d)``,
-    stays within :data:`TORQUE_MARGIN` of every joint's effort limit."""
+    """Whether the joints hold a push of ``force`` [N] along ``direction`` at ``q``.
+
+    The static torque ``g(q) + J_v^T (f d)`` must stay within :data:`TORQUE_MARGIN` of every effort limit.
+    """
     J = robot.frame_jacobian(q)[:3]
     tau = robot.gravity(q) + force * (J.T @ direction)
     return bool(np.all(np.abs(tau) <= TORQUE_MARGIN * robot.effort_limit))

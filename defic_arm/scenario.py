@@ -67,7 +67,7 @@ from defic_arm.validation import choice, finite_vector, flag, integer, positive
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib
+    import tomli as tomllib  # type: ignore[no-redef]
 
 #: Deepest nesting of tables and arrays accepted in a scenario file (a scenario needs 3).
 MAX_DEPTH = 16
@@ -303,7 +303,9 @@ class PathSection:
         own = set(self.KEYS[self.kind])
         foreign = [k for keys in self.KEYS.values() for k in keys if k not in own and getattr(self, k) != defaults[k]]
         if foreign:
-            raise ConfigError(f"path.{foreign[0]} does not apply to a {self.kind}; it takes {', '.join(self.KEYS[self.kind])}")
+            raise ConfigError(
+                f"path.{foreign[0]} does not apply to a {self.kind}; it takes {', '.join(self.KEYS[self.kind])}"
+            )
         required = {"line": ("length",), "circle": ("radius",), "raster": ("width", "spacing", "lines")}
         for key in required.get(self.kind, ()):
             if getattr(self, key) is None:
@@ -312,7 +314,7 @@ class PathSection:
             raise ConfigError("a waypoints path needs exactly one of path.points (a table) or path.file (a CSV)")
 
 
-_GAIN_DEFAULTS = {f.name: f.default for f in fields(MotionGains)}
+_GAIN_DEFAULTS: dict[str, float] = {f.name: float(f.default) for f in fields(MotionGains)}  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
@@ -557,12 +559,13 @@ class Scenario:
         """Check a scenario given as nested dicts; unknown sections and keys are refused by name."""
         if not isinstance(raw, Mapping):
             raise ConfigError(f"a scenario is a table of sections, got {type(raw).__name__}")
-        raw = copy.deepcopy(dict(raw))
+        table: dict[str, Any] = copy.deepcopy(dict(raw))
         for item in overrides or []:
-            _apply_override(raw, item)
+            _apply_override(table, item)
+        raw = table
         for key in _TOP_LEVEL_VALUES:
             if key in raw and not isinstance(raw[key], str):
-                raise ConfigError(f"the scenario's {key} must be a string (name = \"...\" at the top), got {raw[key]!r}")
+                raise ConfigError(f'the scenario\'s {key} must be a string (name = "..." at the top), got {raw[key]!r}')
         sections: dict[str, Any] = {}
         for section, value in raw.items():
             if section in _TOP_LEVEL_VALUES:
@@ -727,7 +730,8 @@ def _parse_override(item: str) -> tuple[str, str, Any]:
     if section not in SECTIONS:
         hint = " (name and description are top-level values, not sections)" if section in _TOP_LEVEL_VALUES else ""
         raise ConfigError(
-            f"--set {item!r}: unknown section {section!r}{suggest(section, SECTIONS)}{hint}; valid: {', '.join(SECTIONS)}"
+            f"--set {item!r}: unknown section {section!r}{suggest(section, SECTIONS)}{hint}; "
+            f"valid: {', '.join(SECTIONS)}"
         )
     if key not in SCHEMA[section]:
         raise ConfigError(

@@ -11,8 +11,8 @@ from defic_arm.analysis import summarize
 from defic_arm.cli import main
 from defic_arm.errors import ConfigError, RobotLoadError
 from defic_arm.experiment import build
-from defic_arm.posture import choose_posture
 from defic_arm.outcome import classify
+from defic_arm.posture import choose_posture
 from defic_arm.robot import Robot, describe_robots
 from defic_arm.scenario import Scenario
 

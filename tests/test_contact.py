@@ -144,7 +144,11 @@ def test_a_zero_normal_is_refused():
 
 @pytest.mark.parametrize(
     "surface",
-    [Sphere([0.0, 0.0, -0.2], 0.2), Box([0.0, 0.0, -0.05], [0.3, 0.2, 0.1], [0.1, -0.2, 0.3]), Plane([0, 0, 0], [1, 1, 1])],
+    [
+        Sphere([0.0, 0.0, -0.2], 0.2),
+        Box([0.0, 0.0, -0.05], [0.3, 0.2, 0.1], [0.1, -0.2, 0.3]),
+        Plane([0, 0, 0], [1, 1, 1]),
+    ],
     ids=["sphere", "box", "plane"],
 )
 def test_on_any_surface_the_force_at_rest_is_k_delta_along_the_local_normal(surface):

@@ -46,7 +46,9 @@ def test_the_motion_wrench_gives_the_normal_no_acceleration(panda, rng):
         A = J @ np.linalg.solve(M, J.T)
         placement = panda.frame_placement(q)
         twist = np.concatenate([0.1 * rng.normal(size=3), 0.3 * rng.normal(size=3)])
-        F = motion.wrench(0, placement.translation, placement.rotation, twist, np.array([0.0, 0.0, 1.0]), np.linalg.inv(A))
+        F = motion.wrench(
+            0, placement.translation, placement.rotation, twist, np.array([0.0, 0.0, 1.0]), np.linalg.inv(A)
+        )
         accel = A @ F  # the task-space acceleration the wrench causes on the nominal model
         assert abs(accel[2]) < 1e-9 * max(1.0, np.abs(accel).max())
 
@@ -105,7 +107,9 @@ def test_paths_on_curved_and_inclined_surfaces_keep_the_force_and_the_path(name)
     < 1 mm, tool axis within 2 deg of the normal, no contact loss, every joint at rest 1 s after the path."""
     ex = build(load_scenario(name))
     r = run_record(ex, ex.run())
-    print(name, {k: r[k] for k in ("force_rms_error_rel", "path_rms_error", "orientation_max_error", "rest_after_path")})
+    print(
+        name, {k: r[k] for k in ("force_rms_error_rel", "path_rms_error", "orientation_max_error", "rest_after_path")}
+    )
     assert r["outcome"] == "settled" and r["work_contact_losses"] == 0
     assert r["force_rms_error_rel"] < 0.03 and r["path_rms_error"] < 1e-3 and r["orientation_max_error"] < 2.0
     assert r["rest_after_path"] is not None and r["rest_after_path"] < 1.0
@@ -125,11 +129,20 @@ def test_the_60_s_panda_wall_run_comes_to_rest_inside_its_limits():
     ("changes", "message"),
     [
         ({"path": {"kind": "circle", "radius": 2.0}}, "the path leaves the arm's reach"),
-        ({"path": {"kind": "line", "length": 0.1, "radius": None, "heading": (0.0, 0.0, 1.0)}}, "is along the surface normal"),
+        (
+            {"path": {"kind": "line", "length": 0.1, "radius": None, "heading": (0.0, 0.0, 1.0)}},
+            "is along the surface normal",
+        ),
         ({"task": {"approach_speed": 1e-4}}, r"approach_speed=0.0001 m/s asks for a normal damping"),
         ({"motion": {"translation_frequency": 600.0}}, r"motion.translation_frequency=600 rad/s .* is too high"),
-        ({"task": {"profile": {"kind": "ramp", "start": 5.0, "end": -1.0, "t0": 0.0, "t1": 1.0}}}, "ramp end must be >= 0"),
-        ({"task": {"profile": {"kind": "sine", "offset": 5.0, "amplitude": 9.0, "frequency": 1.0}}}, "exceeds its offset"),
+        (
+            {"task": {"profile": {"kind": "ramp", "start": 5.0, "end": -1.0, "t0": 0.0, "t1": 1.0}}},
+            "ramp end must be >= 0",
+        ),
+        (
+            {"task": {"profile": {"kind": "sine", "offset": 5.0, "amplitude": 9.0, "frequency": 1.0}}},
+            "exceeds its offset",
+        ),
         ({"path": {"kind": "waypoints", "radius": None, "file": "missing.csv"}}, "waypoint file not found"),
         ({"surface": {"kind": "mesh", "file": "missing.obj"}}, "mesh file not found"),
         ({"path": {"kind": "circle", "radius": None}}, "a circle path needs path.radius"),

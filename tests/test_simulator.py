@@ -29,7 +29,9 @@ def test_a_diverging_run_says_when_and_keeps_the_partial_trajectory():
 def _rail_with_torque(torque) -> Simulator:
     ex = rail_experiment("defic", ["simulation.max_speed=1e300"])
     sim = ex.simulator
-    return Simulator(sim.plant, ex.controller, sim.contact, physics_dt=sim.physics_dt, disturbance=Disturbance(torque=torque))
+    return Simulator(
+        sim.plant, ex.controller, sim.contact, physics_dt=sim.physics_dt, disturbance=Disturbance(torque=torque)
+    )
 
 
 def test_nan_is_reported_as_divergence():
@@ -40,7 +42,7 @@ def test_nan_is_reported_as_divergence():
 
 
 def test_ctrl_c_keeps_the_partial_log_and_marks_it():
-    """KeyboardInterrupt in the loop (here raised from the plant's input at t = 0.1 s) ends the run with the log so far."""
+    """Ctrl-C in the loop (a KeyboardInterrupt from the plant's input at t = 0.1 s) ends the run with its log so far."""
 
     def interrupt(t: float) -> np.ndarray:
         if t > 0.1:
@@ -121,7 +123,10 @@ def test_the_torque_limit_is_fixed_in_the_law_when_it_is_built(rail):
     assert free.limit is None and limited.limit.tolist() == [50.0]
     assert np.abs(Simulator(rail, free, physics_dt=5e-5).run(0.3).tau).max() > 50.0
     assert np.abs(Simulator(rail, limited, physics_dt=5e-5).run(0.3).tau).max() == pytest.approx(50.0)
-    with pytest.raises(ConfigError, match=r"torque_limit must be 'none', 'urdf' or 1 values > 0 \[N m\] \(one per joint\); got \[50.0, 1.0\]"):
+    with pytest.raises(
+        ConfigError,
+        match=r"torque_limit must be 'none', 'urdf' or 1 values > 0 \[N m\] \(one per joint\); got \[50.0, 1.0\]",
+    ):
         make_controller("fic", rail.copy(), target, 1e-3, K_I=1.0, torque_limit=[50.0, 1.0])
 
 
@@ -129,7 +134,9 @@ def test_a_start_outside_the_joint_limits_is_refused_by_name(panda):
     ctrl = make_controller("none", panda.copy(), ForceTarget("torque", np.zeros(7)), 1e-3, K_I=0.0)
     q0 = panda.q_ref.copy()
     q0[3] = 10.0
-    with pytest.raises(ConfigError, match=r"q0: joint 'panda_joint4' is at 10, outside its URDF limits \[-3.0718, -0.0698\]"):
+    with pytest.raises(
+        ConfigError, match=r"q0: joint 'panda_joint4' is at 10, outside its URDF limits \[-3.0718, -0.0698\]"
+    ):
         Simulator(panda, ctrl, physics_dt=1e-4).run(0.1, q0)
 
 

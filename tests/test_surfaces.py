@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from pathlib import Path
@@ -73,8 +74,8 @@ def _points(kind: str, surface: Surface, rng: np.random.Generator, n: int = 24) 
 
     A box's and a closed mesh's distances have kinks inside (where two faces are equally near): inside points
     are kept only if the nearest face is nearer than the next by 1 mm. Outside a convex body the distance is
-    C1 everywhere. Over a height field of gentle bumps the points are within 1 cm of the sheet, where the
-    nearest point is unique but on a set of zero measure.
+    C1 everywhere. Over a height field of gentle bumps the points are within 1 cm above or below the sheet,
+    where the nearest point is unique except on the sheets rising from its creases, of zero measure.
     """
     if kind == "plane":
         return surface.point + rng.uniform(-0.1, 0.1, size=(n, 3))
@@ -161,7 +162,10 @@ def test_normal_is_the_central_difference_gradient_of_the_distance(kind, rng, tm
     surface = _surface(kind, tmp_path)
     for p in _points(kind, surface, rng):
         grad = np.array(
-            [(surface.signed_distance(p + EPS * e) - surface.signed_distance(p - EPS * e)) / (2 * EPS) for e in np.eye(3)]
+            [
+                (surface.signed_distance(p + EPS * e) - surface.signed_distance(p - EPS * e)) / (2 * EPS)
+                for e in np.eye(3)
+            ]
         )
         np.testing.assert_allclose(surface.normal_at(p), grad, atol=1e-6, err_msg=f"at {p.tolist()}")
 
@@ -259,17 +263,22 @@ def test_closed_mesh_signed_distance_matches_the_tetrahedron(rng, tmp_path):
         assert mesh.signed_distance(p) == pytest.approx(expected, abs=1e-12), f"at {p.tolist()}"
 
 
-@pytest.mark.parametrize("lean", [0.0, 0.1, 0.3, 0.5])
-def test_a_point_outside_a_sharp_edge_is_outside(lean, tmp_path):
-    """Beside the tetrahedron's 55-degree edge, a point off the slanted face (tilted ``lean`` toward the bottom face)
-    is 1 cm out: the sign comes from the edge's pseudonormal, not from the bottom face whose normal points away."""
+@pytest.mark.parametrize("lean", [0.0, 0.2, 0.4])
+def test_a_point_just_outside_an_edge_is_outside(lean, tmp_path):
+    """1 cm off each of the tetrahedron's 6 edges, at 5 places along it, along one face's normal tilted by ``lean``
+    toward the other's: d = 0.01 m and n the direction out, to 1e-12. At its three 55-degree edges the other face's
+    normal points away from such a point: the sign comes from the edge's pseudonormal, not from one face."""
     mesh = Mesh.from_file(_tetra_file(tmp_path))
-    slant, bottom = np.ones(3) / math.sqrt(3.0), np.array([0.0, 0.0, -1.0])
-    on_edge = np.array([0.3 * EDGE, 0.7 * EDGE, 0.0])
-    out = (slant + lean * bottom) / np.linalg.norm(slant + lean * bottom)
-    d, n = mesh.query(on_edge + 0.01 * out)
-    assert d == pytest.approx(0.01, abs=1e-12)
-    np.testing.assert_allclose(n, out, atol=1e-12)
+    normals = mesh.triangle_normals
+    for i, j in itertools.combinations(range(4), 2):
+        a, b = (f for f, tri in enumerate(mesh.triangles) if i in tri and j in tri)
+        for face, other in ((a, b), (b, a)):
+            out = (normals[face] + lean * normals[other]) / np.linalg.norm(normals[face] + lean * normals[other])
+            for s in (0.2, 0.35, 0.5, 0.65, 0.8):
+                p = (1 - s) * mesh.vertices[i] + s * mesh.vertices[j] + 0.01 * out
+                d, n = mesh.query(p)
+                assert d == pytest.approx(0.01, abs=1e-12), f"at {p.tolist()}"
+                np.testing.assert_allclose(n, out, atol=1e-12)
 
 
 # --- support, translation, description ------------------------------------------------------------------------
@@ -339,7 +348,7 @@ def test_translated_moves_the_distance_field(kind, rng, tmp_path):
         d, n = surface.query(p)
         d_moved, n_moved = moved.query(p + offset)
         assert d_moved == pytest.approx(d, abs=1e-12)
-        np.testing.assert_allclose(n_moved, n, atol=1e-9)
+        np.testing.assert_allclose(n_moved, n, atol=1e-12)
 
 
 @pytest.mark.parametrize("kind", [*KINDS, "obj placed", "obj placed and translated"])
@@ -428,30 +437,94 @@ _SQUARE = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]
 @pytest.mark.parametrize(
     ("build", "message"),
     [
-        pytest.param(lambda: Plane([0, 0, 0], [0, 0, 0]), r"plane normal must be a non-zero 3-vector, got \[0.0, 0.0, 0.0\]", id="zero normal"),
-        pytest.param(lambda: Plane([0, 0, float("nan")], [0, 0, 1]), r"plane point must be finite, got \[0.0, 0.0, nan\]", id="nan point"),
+        pytest.param(
+            lambda: Plane([0, 0, 0], [0, 0, 0]),
+            r"plane normal must be a non-zero 3-vector, got \[0.0, 0.0, 0.0\]",
+            id="zero normal",
+        ),
+        pytest.param(
+            lambda: Plane([0, 0, float("nan")], [0, 0, 1]),
+            r"plane point must be finite, got \[0.0, 0.0, nan\]",
+            id="nan point",
+        ),
         pytest.param(lambda: Sphere([0, 0, 0], -0.1), r"sphere radius must be > 0, got -0.1", id="negative radius"),
         pytest.param(lambda: Sphere([0, 0], 0.1), r"sphere center must have 3 entries, got 2", id="2-d centre"),
-        pytest.param(lambda: Cylinder([0, 0, 0], [0, 0, 1], 0.0), r"cylinder radius must be > 0, got 0.0", id="zero radius"),
-        pytest.param(lambda: Cylinder([0, 0, 0], [0, 0, 1], 0.1, length=-1), r"cylinder length must be > 0, got -1.0", id="negative length"),
-        pytest.param(lambda: Box([0, 0, 0], [0.1, 0.0, 0.1]), r"box size must hold 3 edge lengths > 0 \[m\], got \[0.1, 0.0, 0.1\]", id="zero size"),
+        pytest.param(
+            lambda: Cylinder([0, 0, 0], [0, 0, 1], 0.0), r"cylinder radius must be > 0, got 0.0", id="zero radius"
+        ),
+        pytest.param(
+            lambda: Cylinder([0, 0, 0], [0, 0, 1], 0.1, length=-1),
+            r"cylinder length must be > 0, got -1.0",
+            id="negative length",
+        ),
+        pytest.param(
+            lambda: Box([0, 0, 0], [0.1, 0.0, 0.1]),
+            r"box size must hold 3 edge lengths > 0 \[m\], got \[0.1, 0.0, 0.1\]",
+            id="zero size",
+        ),
         pytest.param(lambda: Box([0, 0, 0], [0.1, -0.2, 0.1]), r"got \[0.1, -0.2, 0.1\]", id="negative size"),
-        pytest.param(lambda: Mesh(_SQUARE, [[0, 1, 2], [0, 2, 2]]), r"mesh has 1 degenerate \(zero-area\) triangles", id="degenerate triangle"),
-        pytest.param(lambda: Mesh([[0, 0, 0], [1, 0, 0], [2, 0, 0]], [[0, 1, 2]]), r"1 degenerate", id="collinear corners"),
-        pytest.param(lambda: Mesh(_SQUARE, [[0, 1, 4]]), r"index vertices 0..3, got indices 0..4", id="index too large"),
-        pytest.param(lambda: Mesh(_SQUARE, [[-1, 1, 2]]), r"index vertices 0..3, got indices -1..2", id="negative index"),
-        pytest.param(lambda: Mesh(_SQUARE, [[0.0, 1.0, 2.0]]), r"array of vertex indices, got shape \(1, 3\)", id="float indices"),
-        pytest.param(lambda: Mesh([[0, 0], [1, 0], [1, 1]], [[0, 1, 2]]), r"finite \(V, 3\) array with V >= 3, got shape \(3, 2\)", id="2-d vertices"),
-        pytest.param(lambda: Mesh(_SQUARE, [[0, 1, 2]], up=[0, 0, 0]), r"mesh up must be a non-zero 3-vector", id="zero up"),
-        pytest.param(lambda: Mesh.from_file("/no/such/dir/part.stl"), r"mesh file not found: '/no/such/dir/part.stl'", id="missing file"),
-        pytest.param(lambda: height_field([0, 1], [0, 1, 2], np.zeros((2, 3))), r"shape \(len\(y\), len\(x\)\).*got \(2, 3\)", id="height field shape"),
-        pytest.param(lambda: surface_from_description({"kind": "torus"}), r"unknown surface kind 'torus'; valid: plane, sphere, cylinder, box, mesh", id="unknown kind"),
-        pytest.param(lambda: surface_from_description({"kind": "spheer"}), r"unknown surface kind 'spheer' \(did you mean 'sphere'\?\)", id="misspelt kind"),
-        pytest.param(lambda: surface_from_description({"radius": 1.0}), r"a surface description is a table with a 'kind', got \{'radius': 1.0\}", id="no kind"),
-        pytest.param(lambda: surface_from_description({"kind": "sphere", "centre": [0, 0, 0], "radius": 1}), r"does not fit a sphere", id="unknown field"),
-        pytest.param(lambda: surface_from_description({"kind": "mesh"}), r"a mesh description needs a 'file' or 'vertices' and 'triangles', got \{'kind': 'mesh'\}", id="mesh without data"),
+        pytest.param(
+            lambda: Mesh(_SQUARE, [[0, 1, 2], [0, 2, 2]]),
+            r"mesh has 1 degenerate \(zero-area\) triangles",
+            id="degenerate triangle",
+        ),
+        pytest.param(
+            lambda: Mesh([[0, 0, 0], [1, 0, 0], [2, 0, 0]], [[0, 1, 2]]), r"1 degenerate", id="collinear corners"
+        ),
+        pytest.param(
+            lambda: Mesh(_SQUARE, [[0, 1, 4]]), r"index vertices 0..3, got indices 0..4", id="index too large"
+        ),
+        pytest.param(
+            lambda: Mesh(_SQUARE, [[-1, 1, 2]]), r"index vertices 0..3, got indices -1..2", id="negative index"
+        ),
+        pytest.param(
+            lambda: Mesh(_SQUARE, [[0.0, 1.0, 2.0]]), r"array of vertex indices, got shape \(1, 3\)", id="float indices"
+        ),
+        pytest.param(
+            lambda: Mesh([[0, 0], [1, 0], [1, 1]], [[0, 1, 2]]),
+            r"finite \(V, 3\) array with V >= 3, got shape \(3, 2\)",
+            id="2-d vertices",
+        ),
+        pytest.param(
+            lambda: Mesh(_SQUARE, [[0, 1, 2]], up=[0, 0, 0]), r"mesh up must be a non-zero 3-vector", id="zero up"
+        ),
+        pytest.param(
+            lambda: Mesh.from_file("/no/such/dir/part.stl"),
+            r"mesh file not found: '/no/such/dir/part.stl'",
+            id="missing file",
+        ),
+        pytest.param(
+            lambda: height_field([0, 1], [0, 1, 2], np.zeros((2, 3))),
+            r"shape \(len\(y\), len\(x\)\).*got \(2, 3\)",
+            id="height field shape",
+        ),
+        pytest.param(
+            lambda: surface_from_description({"kind": "torus"}),
+            r"unknown surface kind 'torus'; valid: plane, sphere, cylinder, box, mesh",
+            id="unknown kind",
+        ),
+        pytest.param(
+            lambda: surface_from_description({"kind": "spheer"}),
+            r"unknown surface kind 'spheer' \(did you mean 'sphere'\?\)",
+            id="misspelt kind",
+        ),
+        pytest.param(
+            lambda: surface_from_description({"radius": 1.0}),
+            r"a surface description is a table with a 'kind', got \{'radius': 1.0\}",
+            id="no kind",
+        ),
+        pytest.param(
+            lambda: surface_from_description({"kind": "sphere", "centre": [0, 0, 0], "radius": 1}),
+            r"does not fit a sphere",
+            id="unknown field",
+        ),
+        pytest.param(
+            lambda: surface_from_description({"kind": "mesh"}),
+            r"a mesh description needs a 'file' or 'vertices' and 'triangles', got \{'kind': 'mesh'\}",
+            id="mesh without data",
+        ),
     ],
-)  # fmt: skip
+)
 def test_bad_surface_inputs_are_refused_naming_the_value(build, message):
     with pytest.raises(ConfigError, match=message):
         build()

@@ -25,7 +25,10 @@ def rail_points():
 def test_on_the_rail_the_measured_response_is_the_sampled_loops_to_1e_5(rail_points):
     """From 0.5 Hz to twice the cut-off K_I / 2 pi = 18.3 Hz, through the contact's resonance at 22.5 Hz."""
     for p in rail_points:
-        print(f"{p.frequency:5.1f} Hz: |measured| {abs(p.measured):.5f}, |H| {abs(p.sampled):.5f}, |G| {abs(p.continuous):.5f}")
+        print(
+            f"{p.frequency:5.1f} Hz: |measured| {abs(p.measured):.5f}, |H| {abs(p.sampled):.5f}, "
+            f"|G| {abs(p.continuous):.5f}"
+        )
         assert abs(p.measured - p.sampled) < 1e-5 * abs(p.sampled)
 
 
@@ -67,5 +70,5 @@ def test_a_step_profile_settles_at_each_level_on_the_wall():
     )
     traj = build(scenario).run()
     for t, level in ((0.49, 5.0), (0.99, 8.0), (1.49, 3.0)):
-        k = int(round(t / traj.dt))
+        k = round(t / traj.dt)
         assert traj.f_normal[k] == pytest.approx(level, abs=1e-3)

@@ -20,16 +20,15 @@ import pytest
 import umsgpack
 
 from defic_arm.contact import CompliantContact
-from defic_arm.surfaces import Plane
 from defic_arm.controllers import make_controller
 from defic_arm.errors import ConfigError, DeficArmError
 from defic_arm.robot import Robot
 from defic_arm.simulator import Simulator
+from defic_arm.surfaces import Plane
 from defic_arm.targets.force import ForceTarget
 from defic_arm.trajectory import Trajectory
-from defic_arm.viz import build_animation, export_html, show
+from defic_arm.viz import build_animation, export_html, live, show
 from defic_arm.viz.animation import ARROW_HEAD_LENGTH, frame_samples
-from defic_arm.viz import live
 
 #: URLs that a page may contain without needing the network: XML namespace names, never fetched.
 NAMESPACE_URLS = {"http://www.w3.org/1999/xhtml", "http://www.collada.org/2005/11/COLLADASchema"}
@@ -216,7 +215,7 @@ def test_show_serves_the_viewer_on_the_loopback_only_and_stops(
     """The live server listens on 127.0.0.1 only (never every interface), is reused, and stops when asked."""
     import psutil
 
-    vis = show(panda, panda_run.slice(50))
+    show(panda, panda_run.slice(50))
     try:
         server = live.start_server()
         assert server.web_url in capsys.readouterr().out
@@ -235,7 +234,10 @@ def test_the_server_dies_with_the_process_that_started_it() -> None:
     """SIGKILL the parent: its meshcat server exits within a few seconds and frees its port."""
     import psutil
 
-    code = "from defic_arm.viz import live; s = live.start_server(); print(s.process.pid, flush=True); import time; time.sleep(60)"
+    code = (
+        "from defic_arm.viz import live; s = live.start_server(); print(s.process.pid, flush=True); "
+        "import time; time.sleep(60)"
+    )
     parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     try:
         pid = int(parent.stdout.readline())

@@ -18,10 +18,10 @@ import inspect
 from typing import Any
 
 from defic_arm.controllers.base import Controller
-from defic_arm.controllers.motion import MotionGains
 from defic_arm.controllers.defic import DEFIC, INERTIA_MODELS, MOMENTUM_FORMS, DEFICAuxiliary
 from defic_arm.controllers.defic_ad import DAMPING_SPACES, DEFICActiveDamping
 from defic_arm.controllers.fic import FIC, FICActiveDamping
+from defic_arm.controllers.motion import MotionGains
 from defic_arm.controllers.none import NoControl
 from defic_arm.errors import ConfigError, suggest
 from defic_arm.robot import Robot
@@ -91,16 +91,16 @@ def _lookup(name: str) -> type[Controller]:
 __all__ = [
     "CONTROLLERS",
     "DAMPING_SPACES",
-    "INERTIA_MODELS",
-    "MOMENTUM_FORMS",
     "DEFIC",
     "FIC",
+    "INERTIA_MODELS",
+    "MOMENTUM_FORMS",
     "Controller",
     "DEFICActiveDamping",
     "DEFICAuxiliary",
     "FICActiveDamping",
-    "NoControl",
     "MotionGains",
+    "NoControl",
     "controller_parameters",
     "controls_motion",
     "make_controller",

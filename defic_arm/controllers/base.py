@@ -69,8 +69,9 @@ def gain_matrix(name: str, value: Any, n: int) -> np.ndarray | float:
 
 
 def torque_limits(robot: Robot, torque_limit: Any) -> np.ndarray | None:
-    """The limit (nv,) [N m] for ``torque_limit`` = ``None``/``"none"``, ``"urdf"``, one value for every joint or nv
-    values > 0; ``None``: no limit.
+    """The torque limit (nv,) [N m] for ``torque_limit``, or ``None`` for no limit.
+
+    ``torque_limit`` is ``None``/``"none"``, ``"urdf"``, one value for every joint, or nv values > 0.
 
     ``"urdf"`` reads the model's effort limits, where 0, inf and 1.8e308 mean "not given" (no limit on that
     joint); a URDF with no limit at all gives ``None``.
@@ -79,17 +80,23 @@ def torque_limits(robot: Robot, torque_limit: Any) -> np.ndarray | None:
         return None
     if isinstance(torque_limit, str):
         if torque_limit != "urdf":
-            raise ConfigError(f"torque_limit must be 'none', 'urdf' or {robot.nv} values > 0 [N m]; got {torque_limit!r}")
+            raise ConfigError(
+                f"torque_limit must be 'none', 'urdf' or {robot.nv} values > 0 [N m]; got {torque_limit!r}"
+            )
         lim = robot.effort_limit
     elif isinstance(torque_limit, (int, float, np.floating)) and not isinstance(torque_limit, bool):
         lim = np.full(robot.nv, positive("torque_limit", torque_limit))
     else:
         if isinstance(torque_limit, bool):
-            raise ConfigError(f"torque_limit must be 'none', 'urdf' or {robot.nv} values > 0 [N m]; got {torque_limit!r}")
+            raise ConfigError(
+                f"torque_limit must be 'none', 'urdf' or {robot.nv} values > 0 [N m]; got {torque_limit!r}"
+            )
         try:
             lim = np.array(torque_limit, dtype=float).reshape(-1)
         except (TypeError, ValueError) as err:
-            raise ConfigError(f"torque_limit must be 'none', 'urdf' or {robot.nv} values > 0 [N m]; got {torque_limit!r}") from err
+            raise ConfigError(
+                f"torque_limit must be 'none', 'urdf' or {robot.nv} values > 0 [N m]; got {torque_limit!r}"
+            ) from err
         if lim.size != robot.nv or np.any(~(lim > 0)):
             raise ConfigError(
                 f"torque_limit must be 'none', 'urdf' or {robot.nv} values > 0 [N m] (one per joint); "

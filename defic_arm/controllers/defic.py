@@ -174,7 +174,6 @@ class DEFIC(Controller):
                 self._z_h += (C + C.T) @ (self._half_dt * v)  # dt/2 Mdot v
         return p
 
-
     def _reference(self, q: np.ndarray, v: np.ndarray, J: np.ndarray, tau_des: np.ndarray) -> np.ndarray:
         s = self._momentum(q, v)
         s += self._z_force

@@ -9,9 +9,11 @@ import pinocchio as pin
 
 from defic_arm.controllers.base import gain_matrix
 from defic_arm.controllers.defic import DEFIC, InertiaModel, MomentumForm
+from defic_arm.controllers.motion import MotionGains
 from defic_arm.errors import ConfigError
-from defic_arm.robot import Robot, symmetric_crba
+from defic_arm.robot import Robot
 from defic_arm.targets.force import ForceTarget
+from defic_arm.targets.task import Task
 from defic_arm.validation import choice
 
 DampingSpace = Literal["joint", "task"]

@@ -9,6 +9,7 @@ import numpy as np
 from defic_arm.controllers.base import Controller, gain_matrix
 from defic_arm.robot import Robot
 from defic_arm.targets.force import ForceTarget
+from defic_arm.targets.task import Task
 
 
 class FIC(Controller):

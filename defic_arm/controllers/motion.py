@@ -174,8 +174,9 @@ class MotionImpedance:
             if self.b_n * self.dt > MAX_DAMPING_STEP * m_n:
                 raise ConfigError(
                     f"approach_speed={self.approach_speed:g} m/s asks for a normal damping of {self.b_n:.4g} N s/m, "
-                    f"too much for the apparent mass {m_n:.3g} kg at a {self.dt:g} s control period (b dt / m must be "
-                    f"<= {MAX_DAMPING_STEP:g}): approach_speed must be >= {task.nominal_force() * self.dt / m_n:.3g} m/s"
+                    f"too much for the apparent mass {m_n:.3g} kg at a {self.dt:g} s control period (b dt / m must "
+                    f"be <= {MAX_DAMPING_STEP:g}): approach_speed must be >= "
+                    f"{task.nominal_force() * self.dt / m_n:.3g} m/s"
                 )
         self._use_posture = task.posture and robot.nv > rank
         if self._use_posture:
@@ -249,8 +250,10 @@ class MotionImpedance:
         return out
 
     def null_torque(self, q: np.ndarray, v: np.ndarray, X: np.ndarray, Lam: np.ndarray, J: np.ndarray) -> np.ndarray:
-        """``N^T tau_0`` (nv,) [N m] for the posture, from the controlled rows ``J`` (rows, nv),
-        ``X = M^-1 J^T`` and ``Lam = (J X)^-1``."""
+        """``N^T tau_0`` (nv,) [N m] for the posture.
+
+        From the controlled rows ``J`` (rows, nv), ``X = M^-1 J^T`` and ``Lam = (J X)^-1``.
+        """
         ref = self.reference
         assert ref is not None
         tau0 = self.K_N * pin.difference(self.robot.model, q, ref.q_posture) - self.D_N * v

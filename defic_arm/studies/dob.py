@@ -12,6 +12,7 @@ constant ``1 / K_I``: :func:`step_rejection` measures the recovery time of the c
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,6 +63,15 @@ def q_filter_sampled(omega: np.ndarray | float, K_I: float, dt: float, substeps:
     return K_I * dt * average / (np.exp(1j * w * dt) - 1 + K_I * dt) * np.exp(-1j * w * dt / 2)
 
 
+def _sine_push(omega: float) -> Callable[[float], np.ndarray]:
+    """``t -> [sin(w t), 0, 0]`` [N]: a unit disturbance along the rail."""
+
+    def push(t: float) -> np.ndarray:
+        return np.array([np.sin(omega * t), 0.0, 0.0])
+
+    return push
+
+
 def frequency_response(K_I: float, omegas: list[float], periods: int = 4) -> list[FrequencyPoint]:
     """Measure ``Q(j w)`` of DEFIC on the rail at each ``w`` [rad/s] (unit disturbance, ``f_des = 0``)."""
     points = []
@@ -80,7 +90,7 @@ def frequency_response(K_I: float, omegas: list[float], periods: int = 4) -> lis
             ex.controller,
             None,
             physics_dt=ex.simulator.physics_dt,
-            disturbance=Disturbance(wrench=lambda t, w=omega: np.array([np.sin(w * t), 0.0, 0.0])),
+            disturbance=Disturbance(wrench=_sine_push(omega)),
         )
         traj = sim.run(duration)
         keep = traj.t >= settle

@@ -186,7 +186,9 @@ def noise_force_std(K_I: float, sensor: SensorSpec, loop: RailLoop) -> float:
     return math.sqrt(max(float(c @ S @ c), 0.0))
 
 
-def tracking_response(K_I: float, loop: RailLoop, omega: np.ndarray | float, sensor: SensorSpec | None = None) -> np.ndarray:
+def tracking_response(
+    K_I: float, loop: RailLoop, omega: np.ndarray | float, sensor: SensorSpec | None = None
+) -> np.ndarray:
     """``H(e^{j w dt})``: the contact force's answer to a desired normal force ``r_k = e^{j w t_k}`` at the ticks.
 
     ``H = c^T (z I - A)^{-1} g`` with ``z = e^{j w dt}`` (every tick samples: a sensor at the control rate).

@@ -268,18 +268,22 @@ def spectral_radius(K_I: float, sensor: SensorSpec, loop: RailLoop | None = None
 
 
 def linear_step_response(K_I: float, sensor: SensorSpec, duration: float, loop: RailLoop | None = None) -> np.ndarray:
-    """The linear loop's contact force from the study's start (:func:`~defic_arm.studies.rail_model.linear_step_response`)."""
+    """The linear loop's contact force from the study's start.
+
+    See :func:`~defic_arm.studies.rail_model.linear_step_response`.
+    """
     return rail_model.linear_step_response(K_I, sensor, duration, loop or _rail_loop())
 
 
 def noise_force_std(K_I: float, sensor: SensorSpec, loop: RailLoop | None = None) -> float:
-    """The noise-driven contact force's standard deviation [N] (:func:`~defic_arm.studies.rail_model.noise_force_std`)."""
+    """The noise-driven contact force's standard deviation [N].
+
+    See :func:`~defic_arm.studies.rail_model.noise_force_std`.
+    """
     return rail_model.noise_force_std(K_I, sensor, loop or _rail_loop())
 
 
-def sampled_limit(
-    sensor: SensorSpec, loop: RailLoop | None = None, bracket: tuple[float, float] = (1.0, 1e5)
-) -> float:
+def sampled_limit(sensor: SensorSpec, loop: RailLoop | None = None, bracket: tuple[float, float] = (1.0, 1e5)) -> float:
     """The lowest gain in ``bracket`` at which the sampled linear loop's spectral radius reaches one [1/s].
 
     The search walks up from the bracket's low end by 2 % until the loop is unstable, then solves: the first

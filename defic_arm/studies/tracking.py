@@ -81,7 +81,9 @@ def continuous(frequency: np.ndarray | float, mass: float, stiffness: float, dam
 TRANSIENT = 0.4
 
 
-def _sine_experiment(scenario: Scenario, frequency: float, offset: float, amplitude: float, settle: float, periods: int):
+def _sine_experiment(
+    scenario: Scenario, frequency: float, offset: float, amplitude: float, settle: float, periods: int
+):
     period = 1.0 / frequency
     fit = max(periods * period, 0.5)
     duration = settle + 2 * period + TRANSIENT + fit  # two periods of fade-in
@@ -147,8 +149,11 @@ def measure(
 
 
 def arm_prediction(experiment: Experiment) -> tuple[float, float, float, float]:
-    """``(m_n, k, c, b_n)`` of :func:`continuous` for an experiment: the nominal normal apparent mass at the start
-    [kg], the contact's stiffness [N/m] and damping [N s/m], and the law's approach damping [N s/m]."""
+    """``(m_n, k, c, b_n)`` of :func:`continuous` for an experiment.
+
+    The nominal normal apparent mass at the start [kg], the contact's stiffness [N/m] and damping [N s/m], and
+    the law's approach damping [N s/m].
+    """
     sim, q0 = experiment.simulator, experiment.q0
     assert sim.contact is not None
     n = sim.contact.surface.normal_at(experiment.plant.frame_position(q0))

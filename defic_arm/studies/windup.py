@@ -52,7 +52,9 @@ def _held(t: float) -> np.ndarray:
 
 def windup_run(anti_windup: bool, duration: float = 4.0) -> WindupRun:
     """Run the case with or without anti-windup."""
-    scenario = rail_scenario().replace(simulation={"max_speed": 50.0, "torque_limit": LIMIT, "anti_windup": anti_windup})
+    scenario = rail_scenario().replace(
+        simulation={"max_speed": 50.0, "torque_limit": LIMIT, "anti_windup": anti_windup}
+    )
     ex = build(scenario, controller="defic_ad")
     sim = Simulator(
         ex.plant,

@@ -41,11 +41,16 @@ def surface_from_description(description: dict[str, Any]) -> Surface:
         raise ConfigError(f"unknown surface kind {kind!r}{suggest(str(kind), SURFACES)}; valid: {', '.join(SURFACES)}")
     if kind == "mesh":
         up = params.pop("up", None)
+        smooth = bool(params.pop("smooth", False))
         if "file" in params:
-            return Mesh.from_file(
-                params["file"], scale=params.get("scale", 1.0), position=params.get("position"),
-                rpy=params.get("rpy"), up=up,
+            mesh = Mesh.from_file(
+                params["file"],
+                scale=params.get("scale", 1.0),
+                position=params.get("position"),
+                rpy=params.get("rpy"),
+                up=up,
             )
+            return mesh.smoothed() if smooth else mesh
         if "vertices" not in params or "triangles" not in params:
             raise ConfigError(f"a mesh description needs a 'file' or 'vertices' and 'triangles', got {description!r}")
         return Mesh(params["vertices"], params["triangles"], up=up)
@@ -55,4 +60,14 @@ def surface_from_description(description: dict[str, Any]) -> Surface:
         raise ConfigError(f"surface description {description!r} does not fit a {kind}: {err}") from err
 
 
-__all__ = ["SURFACES", "Box", "Cylinder", "Mesh", "Plane", "Sphere", "Surface", "height_field", "surface_from_description"]
+__all__ = [
+    "SURFACES",
+    "Box",
+    "Cylinder",
+    "Mesh",
+    "Plane",
+    "Sphere",
+    "Surface",
+    "height_field",
+    "surface_from_description",
+]

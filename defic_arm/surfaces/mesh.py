@@ -230,6 +230,8 @@ class Mesh(Surface):
     def describe(self) -> dict[str, Any]:
         """The file, scale, pose and ``up`` it was loaded with; the arrays themselves if it came from none."""
         out: dict[str, Any] = {"kind": self.kind, "up": None if self.up is None else self.up.tolist()}
+        if self.smooth:
+            out["smooth"] = True
         if "file" in self.source:
             return out | self.source
         return out | {"vertices": self.vertices.tolist(), "triangles": self.triangles.tolist()}

@@ -19,7 +19,8 @@ the centre of the tool's tip: on the *offset surface* at the tip's radius ``r``,
 
 Line, circle and raster are traced intrinsically ("turtle" steps of ``ds`` along the surface: step along the
 heading, project back on the surface, transport the heading into the new tangent plane, turn it by the
-geodesic curvature), so their lengths are surface arc lengths and a line is a geodesic.
+geodesic curvature), so a line is a geodesic and lengths are surface arc lengths to within ``(ds / rho)^2``
+for a curvature radius ``rho`` (2e-5 relative for 0.5 mm steps on a 8.5 cm ball).
 
 The speed profile (:class:`SpeedProfile`) starts and stops each stroke smoothly: the speed rises from zero
 to ``speed`` as a raised cosine over ``accel_time``, cruises, and falls back the same way, so the
@@ -30,6 +31,7 @@ acceleration is continuous and bounded by ``pi speed / (2 accel_time)``. A strok
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 import os
 from abc import ABC, abstractmethod
@@ -312,7 +314,7 @@ class Waypoints(PathSpec):
             u = np.linspace(0.0, chord[-1], max(2, math.ceil(chord[-1] / ds) + 1))
             return Geometry((np.array([project(surface, p, level) for p in spline(u)]),))
         strokes = []
-        for a, b in zip(world[:-1], world[1:], strict=True):
+        for a, b in itertools.pairwise(world):
             k = max(1, math.ceil(np.linalg.norm(b - a) / ds))
             chord = a + np.linspace(0.0, 1.0, k + 1)[:, None] * (b - a)
             strokes.append(np.array([project(surface, p, level) for p in chord]))
@@ -343,7 +345,7 @@ class SpeedProfile:
 
     def duration(self, length: float) -> float:
         """Time [s] to cover a stroke of ``length`` [m], at rest at both ends."""
-        peak, cruise = self._peak(length)
+        _peak, cruise = self._peak(length)
         return 2.0 * self.accel_time + cruise
 
     def _peak(self, length: float) -> tuple[float, float]:
@@ -446,9 +448,10 @@ def check_on_surface(geometry: Geometry, surface: Surface, level: float) -> None
         # over the mesh's interior the tip's centre sits along its nearest triangle's normal; past an outer edge it
         # sits beside the edge, its offset direction tilted away from that normal
         for p in pts[:: max(1, len(pts) // 4000)]:
-            d, n = surface.query(p)
+            _d, n = surface.query(p)
             tri = surface.nearest_triangle(p)
-            if abs(float(n @ surface.triangle_normals[tri])) < math.cos(math.radians(MAX_MESH_TILT_DEG)):
+            face = surface.triangle_normals[tri]  # type: ignore[attr-defined]
+            if abs(float(n @ face)) < math.cos(math.radians(MAX_MESH_TILT_DEG)):
                 raise ConfigError(
                     f"the path leaves the mesh near {np.round(p, 4).tolist()} m: no triangle lies under the tip there"
                 )

@@ -127,6 +127,12 @@ class Steps(ForceProfile):
         object.__setattr__(self, "initial", positive("steps initial", self.initial, allow_zero=True))
         object.__setattr__(self, "times", _increasing("steps times", self.times))
         object.__setattr__(self, "values", finite_vector("steps values", self.values, self.times.size))
+        if np.any(self.values < 0):
+            i = int(np.argmax(self.values < 0))
+            raise ConfigError(
+                f"steps value {float(self.values[i])!r} N from t={float(self.times[i])!r} s is negative "
+                "(a surface can only push)"
+            )
 
     def value(self, t: float) -> float:
         """The value of the last step at or before ``t``."""
@@ -140,7 +146,12 @@ class Steps(ForceProfile):
 
     def describe(self) -> dict[str, Any]:
         """Kind, initial value, times and values."""
-        return {"kind": self.kind, "initial": self.initial, "times": self.times.tolist(), "values": self.values.tolist()}
+        return {
+            "kind": self.kind,
+            "initial": self.initial,
+            "times": self.times.tolist(),
+            "values": self.values.tolist(),
+        }
 
 
 @dataclass(frozen=True)
@@ -220,7 +231,11 @@ class Sine(ForceProfile):
         """Vectorised :meth:`value`."""
         t = np.asarray(t, dtype=float)
         tau = np.maximum(t - self.start, 0.0)
-        w = np.ones_like(t) if self.fade == 0.0 else np.where(tau >= self.fade, 1.0, 0.5 * (1 - np.cos(np.pi * tau / self.fade)))
+        w = (
+            np.ones_like(t)
+            if self.fade == 0.0
+            else np.where(tau >= self.fade, 1.0, 0.5 * (1 - np.cos(np.pi * tau / self.fade)))
+        )
         out = self.offset + self.amplitude * w * np.sin(2.0 * np.pi * self.frequency * tau + self.phase)
         return np.where(t < self.start, self.offset, out)
 

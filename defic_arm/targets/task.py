@@ -110,7 +110,9 @@ class Task:
         else:
             object.__setattr__(self, "motion", False)
         object.__setattr__(self, "tip_radius", positive("tip radius", self.tip_radius, allow_zero=True))
-        if self.approach_speed is not None and not (isinstance(self.approach_speed, str) and self.approach_speed == "auto"):
+        if self.approach_speed is not None and not (
+            isinstance(self.approach_speed, str) and self.approach_speed == "auto"
+        ):
             object.__setattr__(self, "approach_speed", positive("approach_speed", self.approach_speed))
         if self.heading is not None:
             object.__setattr__(self, "heading", unit_vector("path heading", self.heading))
@@ -174,7 +176,9 @@ class Task:
         velocity = np.zeros((1, 3)) if path is None else np.vstack([np.zeros(3), path.velocity])
         normal = frame.normal[None, :] if path is None else np.vstack([frame.normal, path.normal])
         axis = self.tool_axis if self.tool_axis is not None else _pointing_axis(rotation, frame.normal)
-        rotations = _desired_rotations(rotation, axis, _smoothed(normal, round(ORIENTATION_SMOOTHING / dt)), self.orientation)
+        rotations = _desired_rotations(
+            rotation, axis, _smoothed(normal, round(ORIENTATION_SMOOTHING / dt)), self.orientation
+        )
         omegas = _angular_velocities(rotations, dt)
         align, align_omega = _alignment(rotation, rotations[0], self.align_time, dt)
         return TaskReference(
@@ -266,9 +270,7 @@ def _minimal_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return pin.Quaternion.FromTwoVectors(a, b).toRotationMatrix()
 
 
-def _desired_rotations(
-    rotation0: np.ndarray, tool_axis: np.ndarray, normals: np.ndarray, mode: str
-) -> np.ndarray:
+def _desired_rotations(rotation0: np.ndarray, tool_axis: np.ndarray, normals: np.ndarray, mode: str) -> np.ndarray:
     """``"fixed"``/``"free"``: the start orientation at every row; ``"normal"``: turned so the axis is along ``-n``.
 
     For ``"normal"`` the start orientation is turned by the smallest rotation that takes its axis onto ``-n``:

@@ -65,8 +65,8 @@ def start_server(host: str = "127.0.0.1") -> Server:
             urls[key] = value
         if proc.poll() is not None or time.monotonic() > deadline:
             proc.kill()
-            err = proc.stderr.read().decode("utf-8", "replace") if proc.stderr else ""
-            raise DeficArmError(f"the meshcat server did not start on {host!r}: {err.strip()[-500:]}")
+            said = proc.stderr.read().decode("utf-8", "replace") if proc.stderr else ""
+            raise DeficArmError(f"the meshcat server did not start on {host!r}: {said.strip()[-500:]}")
     server = Server(proc, urls["zmq_url"], urls["web_url"], host)
     _SERVERS[host] = server
     return server

@@ -123,8 +123,11 @@ def _load_robot_meshes(vis: meshcat.Visualizer, robot: Robot, q: np.ndarray) -> 
 
 
 def _draw_surface(vis: meshcat.Visualizer, trajectory: Trajectory) -> None:
-    """Draw the run's surface, translucent: a slab for a plane (centred under the tool's mean position), the
-    shape itself for a sphere, a cylinder (its drawn length), a box or a mesh."""
+    """Draw the run's surface, translucent.
+
+    A slab for a plane (centred under the tool's mean position), the shape itself for a sphere, a cylinder (its
+    drawn length), a box or a mesh.
+    """
     surface = surface_from_description(trajectory.meta["surface"])
     material = mg.MeshPhongMaterial(color=SURFACE_COLOR, opacity=SURFACE_OPACITY)
     transform = np.eye(4)
@@ -235,13 +238,19 @@ def _draw(vis: meshcat.Visualizer, robot: Robot, trajectory: Trajectory, frames:
         vis[TOOL_PATH_NODE].set_object(mg.Line(mg.PointsGeometry(points), material))
         desired = trajectory.ref_pos[np.all(np.isfinite(trajectory.ref_pos), axis=1)]
         if len(desired) > 1 and np.ptp(desired, axis=0).max() > 1e-4:  # a path, not a held point
-            line = mg.Line(mg.PointsGeometry(np.asarray(desired, dtype=np.float32).T), mg.LineBasicMaterial(color=DESIRED_PATH_COLOR))
+            line = mg.Line(
+                mg.PointsGeometry(np.asarray(desired, dtype=np.float32).T),
+                mg.LineBasicMaterial(color=DESIRED_PATH_COLOR),
+            )
             vis[DESIRED_PATH_NODE].set_object(line)
     _draw_arrow(vis[MEASURED_FORCE_NODE], frames.arrows[MEASURED_FORCE_NODE], MEASURED_COLOR)
     if DESIRED_FORCE_NODE in frames.arrows:
-        desired = frames.arrows[DESIRED_FORCE_NODE]
         _draw_arrow(
-            vis[DESIRED_FORCE_NODE], desired, DESIRED_COLOR, opacity=DESIRED_OPACITY, widening=DESIRED_ARROW_WIDENING
+            vis[DESIRED_FORCE_NODE],
+            frames.arrows[DESIRED_FORCE_NODE],
+            DESIRED_COLOR,
+            opacity=DESIRED_OPACITY,
+            widening=DESIRED_ARROW_WIDENING,
         )
     _aim_camera(vis, robot, trajectory, frames)
     if len(frames.samples) > 1:  # a single frame is a still: no clip of zero duration

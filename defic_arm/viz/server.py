@@ -25,7 +25,7 @@ class BoundBridge(ZMQWebSocketBridge):
     """meshcat's bridge with its web server bound to ``host`` alone."""
 
     def make_app(self) -> Any:
-        """meshcat's tornado application, whose ``listen`` binds to ``self.host``."""
+        """Meshcat's tornado application, whose ``listen`` binds to ``self.host``."""
         app = super().make_app()
         listen = app.listen
         app.listen = lambda port, **kwargs: listen(port, address=self.host, **kwargs)
