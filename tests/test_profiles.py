@@ -162,7 +162,7 @@ def test_check_accepts_a_sine_that_touches_zero():
         (Function(lambda t: 5.0 - 10.0 * t), r"is -0\.1 N at t=0\.51 s: a normal force must be finite and >= 0"),
         (Function(lambda t: float("nan") if t >= 0.3 else 1.0), r"is nan N at t=0\.3 s"),
         (Function(lambda t: math.inf if t > 0.745 else 1.0), r"is inf N at t=0\.75 s"),
-        (Steps(1.0, [0.25, 0.5], [3.0, -2.0]), r"is -2 N at t=0\.5 s"),
+        (Function(lambda t: 3.0 if t < 0.5 - 1e-9 else -2.0), r"is -2 N at t=0\.5 s"),
         (Function(lambda t: math.log(0.5 - t)), r"cannot be evaluated: math domain error"),
     ],
     ids=["negative", "nan", "inf", "a negative step", "raises"],
@@ -197,6 +197,9 @@ def test_sine_amplitude_above_its_offset_is_refused():
             id="negative time",
         ),
         pytest.param(lambda: Steps(0.0, [], []), r"steps times must hold at least one time", id="no step"),
+        pytest.param(
+            lambda: Steps(1.0, [0.25, 0.5], [3.0, -2.0]), r"steps value -2.0 N from t=0.5 s is negative", id="pulls"
+        ),
         pytest.param(
             lambda: Steps(0.0, [1.0, 2.0], [3.0]), r"steps values must have 2 entries, got 1", id="values short"
         ),
