@@ -333,6 +333,8 @@ class MotionSection:
     rotation_damping: float = _GAIN_DEFAULTS["rotation_damping"]
     posture_frequency: float = _GAIN_DEFAULTS["posture_frequency"]
     posture_damping: float = _GAIN_DEFAULTS["posture_damping"]
+    max_acceleration: float = _GAIN_DEFAULTS["max_acceleration"]
+    max_angular_acceleration: float = _GAIN_DEFAULTS["max_angular_acceleration"]
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "enabled", flag("motion.enabled", self.enabled))

@@ -78,6 +78,9 @@ class MotionGains:
         rotation_damping: Its damping ratio.
         posture_frequency: Of the null-space posture spring, per joint ``K_N = M_jj w^2``.
         posture_damping: Its damping ratio.
+        max_acceleration: Bound [m/s^2] on the commanded tangent acceleration's norm (0: none): after a hard
+            impact the springs ask for no more than this, so a torque-limited arm is not driven into its limits.
+        max_angular_acceleration: Bound [rad/s^2] on the commanded angular acceleration's norm (0: none).
     """
 
     translation_frequency: float = 120.0
@@ -87,6 +90,8 @@ class MotionGains:
     rotation_damping: float = 1.0
     posture_frequency: float = 10.0
     posture_damping: float = 1.0
+    max_acceleration: float = 20.0
+    max_angular_acceleration: float = 200.0
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
@@ -231,6 +236,9 @@ class MotionImpedance:
                 rate[3:] = ref.angular_velocity[i] - twist[3:]
         accel = self._kp * error
         accel += self._kd * rate  # a*: no normal row (error and rate have none)
+        _saturate(accel, 0, self.gains.max_acceleration)
+        if self.rows == 6:
+            _saturate(accel, 3, self.gains.max_angular_acceleration)
         out = Lam @ accel
         force = out[:3]
         if self.K_i is not None:
@@ -265,6 +273,16 @@ class MotionImpedance:
         if self.reference is not None:
             out |= {"b_n": self.b_n, "mass_normal": self.mass_normal, "hold_orientation": self.hold_orientation}
         return out
+
+
+def _saturate(a: np.ndarray, start: int, bound: float) -> None:
+    """Scale ``a[start:start + 3]`` down in place to a norm of at most ``bound`` (its direction kept)."""
+    if bound <= 0.0:
+        return
+    part = a[start : start + 3]
+    size = math.sqrt(float(part @ part))
+    if size > bound:
+        part *= bound / size
 
 
 def auto_approach_speed(robot: Robot, q: np.ndarray, normal: np.ndarray, force: float, dt: float) -> float:
