@@ -7,9 +7,10 @@ outcome              when (checked in this order)
 ``interrupted``      the run was stopped by the user (Ctrl-C)
 ``limit reached``    a joint went beyond a URDF position limit (into the plant's stop) or above its velocity
                      limit at some sample
-``lost contact``     the tool touched the surface but is off it at the end (thrown off)
+``lost contact``     the tool touched the surface, and is off it for the whole last quarter of the run (thrown off)
 ``settled``          the normal force within 2 % of the desired one from its settling time to the end
-``bouncing``         not settled, and contact broke and was made again in the last quarter of the run
+``bouncing``         not settled, and in contact at some time of the last quarter of the run, which it left and
+                     touched again (or is off the surface between two touches at the end)
 ``not settled``      in contact at the end, the normal force outside 2 % of the desired one there
 ``no contact``       a surface task whose tool never touched the surface
 ``completed``        a run with no surface (free motion): nothing to settle
@@ -66,12 +67,12 @@ def classify(traj: Trajectory, summary: Summary) -> str:
     touching = traj.f_normal > 0
     if summary.impact_time is None:
         return "no contact"
-    if not touching[-1]:
-        return "lost contact"
-    if summary.settling_time is not None:
-        return "settled"
     late = traj.t >= traj.t[0] + 0.75 * (traj.t[-1] - traj.t[0])
     late_touch = touching[late]
+    if not touching[-1]:
+        return "bouncing" if late_touch.any() else "lost contact"
+    if summary.settling_time is not None:
+        return "settled"
     if late_touch.size > 1 and np.any(late_touch[:-1] & ~late_touch[1:]):
         return "bouncing"
     return "not settled"

@@ -37,8 +37,10 @@ def test_the_python_example_runs(tmp_path, monkeypatch, capsys):
     (code,) = _blocks("python")
     monkeypatch.chdir(tmp_path)
     exec(compile(code, "README.md", "exec"), {})
-    assert "settled at 15.0" in capsys.readouterr().out
-    assert (tmp_path / "out/readme/panda.npz").is_file()
+    out = capsys.readouterr().out
+    assert "settled at 12.0 N" in out
+    assert float(out.split("path error ")[1].split(" mm")[0]) < 1.0  # mm RMS
+    assert (tmp_path / "out/readme/polish.npz").is_file()
 
 
 def test_the_two_commands_are_make_targets():
@@ -70,7 +72,7 @@ def test_the_scenario_example_uses_only_known_keys():
             assert section in SCHEMA
         elif "=" in line:
             key = line.split("=")[0].strip()
-            assert key in (SCHEMA[section] if section else SCHEMA), (section, key)
+            assert key in (SCHEMA[section] if section else ("name", "description")), (section, key)
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +96,7 @@ def test_the_reproduction_table_matches_the_simulation(rail_runs):
         "DEFIC + active damping impact time [s]": (cf.ad_impact_time, ad.impact_time),
         "FIC impact time [s]": (cf.fic_impact_time, fic.impact_time),
         "FIC impact speed [m/s]": (cf.fic_impact_speed, fic.impact_speed),
-        "final contact force, DEFIC and DEFIC + AD [N]": (-5.0, -d.final_force),
+        "final contact force, DEFIC and DEFIC + AD [N]": (5.0, d.final_force),
     }
     for label, (analytic, simulated) in expected.items():
         a, sim = rows[label]
@@ -103,3 +105,18 @@ def test_the_reproduction_table_matches_the_simulation(rail_runs):
     a, sim = rows["peak actuator force, DEFIC / with active damping [N]"]
     shown = [float(x) for x in sim.split("/")]
     assert shown == pytest.approx([peak["defic"], peak["defic_ad"]], abs=0.1)
+
+
+def test_the_shipped_scenarios_are_all_named():
+    from defic_arm.scenario import shipped_scenarios
+
+    listed = README[README.index("is a TOML file or the name of one in `robots/`") :].split("The live")[0]
+    for name in shipped_scenarios():
+        assert f"`{name}`" in listed, name
+
+
+def test_the_outcome_table_matches_the_exit_statuses():
+    from defic_arm.outcome import EXIT_STATUS
+
+    rows = _table("## Outcomes and files")
+    assert {k.strip("`"): int(v[1]) for k, v in rows.items()} == EXIT_STATUS
