@@ -57,6 +57,8 @@ class Experiment:
         q0: Initial configuration (nq,).
         duration: Simulated time [s].
         cost: The run's estimated cost.
+        start: Where ``q0`` came from: ``"reference"`` (the SRDF's), ``"search"`` (:mod:`defic_arm.posture`:
+            the reference is near a singularity or cannot hold the push) or ``"given"``.
     """
 
     scenario: Scenario
@@ -66,10 +68,12 @@ class Experiment:
     q0: np.ndarray
     duration: float
     cost: Cost
+    start: str = "given"
 
     def run(self, *, progress: bool = False, meta: dict[str, Any] | None = None) -> Trajectory:
         """Simulate; the trajectory's ``meta["scenario"]`` holds the settings."""
-        info = {"scenario": self.scenario.to_dict(), "scenario_name": self.scenario.name} | (meta or {})
+        info = {"scenario": self.scenario.to_dict(), "scenario_name": self.scenario.name, "start_posture": self.start}
+        info |= meta or {}
         return self.simulator.run(self.duration, self.q0, progress=progress, meta=info)
 
 
@@ -157,7 +161,8 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
     _check_cost(cost, sim.max_steps, sim.max_log_mb)
     simulator.prepare(q0)  # the physics step against the contact stiffness, before any run
     law.reset(q0, np.zeros(plant.nv))  # lays the task out: a path off the surface or out of reach stops here
-    return Experiment(scenario, plant, law, simulator, q0, sim.duration, cost)
+    start = posture.source if posture is not None else ("given" if given_q0 is not None else "reference")
+    return Experiment(scenario, plant, law, simulator, q0, sim.duration, cost, start)
 
 
 def estimate_cost(simulator: Simulator, duration: float, law: Controller) -> Cost:

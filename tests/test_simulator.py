@@ -108,7 +108,8 @@ def test_a_given_torque_limit_clips_the_command():
 
 def test_the_urdf_effort_limits_clip_the_command():
     """Panda pressing 60 N: its wrist joints (12 N m in the URDF) saturate, and never exceed the limit."""
-    ex = panda_experiment(["task.force=60.0", 'simulation.torque_limit="urdf"', "simulation.duration=0.5"])
+    q_ref = Robot.load("panda").q_ref.tolist()  # given: "auto" would pick a posture that holds 60 N
+    ex = panda_experiment(["task.force=60.0", "surface.gap=0.0", "simulation.duration=0.5", f"robot.q0={q_ref}"])
     traj = ex.run()
     limit = ex.plant.effort_limit
     assert np.all(np.abs(traj.tau) <= limit + 1e-12)
