@@ -29,6 +29,9 @@ from defic_arm.targets.task import Task
 from defic_arm.trajectory import Trajectory
 from defic_arm.validation import broadcast_vector, unit_vector
 
+#: A plant step's cost on the Python path [s] (the Panda with contact), for the estimate a refusal states.
+SECONDS_PER_STEP = 2e-5
+
 
 @dataclass(frozen=True)
 class Cost:
@@ -111,6 +114,9 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
     q0 = posture.q if posture is not None else (plant.q_ref if given_q0 is None else given_q0)
     limits.check_inside(q0, "the start posture q0")
     sim = scenario.simulation
+    ticks = sim.duration / sim.control_dt
+    if ticks > sim.max_steps:  # before anything is allocated for the run
+        _check_cost(Cost(int(min(ticks, 1e300)), int(min(ticks, 1e300)), 0), sim.max_steps, sim.max_log_mb)
     contact = None
     if sc.enabled:
         assert posture is not None
@@ -176,7 +182,8 @@ def estimate_cost(simulator: Simulator, duration: float, law: Controller) -> Cos
 def _check_cost(cost: Cost, max_steps: float, max_log_mb: float) -> None:
     if cost.physics_steps > max_steps:
         raise ConfigError(
-            f"the run would take {cost.physics_steps:.3g} physics steps ({cost.control_steps:.3g} control steps), "
+            f"the run would take {cost.physics_steps:.3g} physics steps ({cost.control_steps:.3g} control steps, "
+            f"about {cost.physics_steps * SECONDS_PER_STEP / 60:.3g} min at {SECONDS_PER_STEP * 1e6:g} us a step), "
             f"above simulation.max_steps={max_steps:.3g}: shorten simulation.duration, enlarge simulation.physics_dt, "
             "or raise simulation.max_steps if you mean it"
         )

@@ -425,7 +425,7 @@ class SimulationSection:
     anti_windup: bool = True
     joint_stops: bool = True
     max_speed: float = 1e3
-    max_steps: float = 5e8
+    max_steps: float = 2e7
     max_log_mb: float = 2048.0
 
     def __post_init__(self) -> None:

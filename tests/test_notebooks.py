@@ -49,8 +49,8 @@ def test_notebook_is_committed_without_outputs(path: Path) -> None:
     code_cells = [(i, cell) for i, cell in enumerate(nb.cells) if cell.cell_type == "code"]
     dirty = [i for i, cell in code_cells if cell.outputs or cell.execution_count]
     assert not dirty, (
-        f"{path.name}: cells {dirty} have outputs; clear them with "
-        f"`jupyter nbconvert --clear-output --inplace {path.relative_to(NOTEBOOK_DIR.parent)}`"
+        f"{path.name}: cells {dirty} have outputs; clear them (in Jupyter: Edit > Clear Outputs of All Cells; or "
+        "with nbformat: set every code cell's outputs to [] and execution_count to None)"
     )
 
 

@@ -90,7 +90,8 @@ class DEFIC(Controller):
         self._constant_inertia = all(is_prismatic(j) for j in robot.model.joints[1:])
         self._use_h = self.coriolis and not self._constant_inertia
         self.motion: MotionImpedance | None = None
-        if self.task.motion:
+        if self.task.motion or (self.task.surface is not None and self.task.approach_speed is not None):
+            # the motion's target dynamics; without the motion task, only its damper along the normal
             self.motion = MotionImpedance(robot, self.task, motion or MotionGains(), self.dt)
         self._z_motion = np.zeros(robot.nv)  # int(-J^T F - N^T tau_0) dt: the motion's part of the integral
 

@@ -155,15 +155,17 @@ class MotionImpedance:
                     f"control period: w dt must be <= {MAX_FREQUENCY_STEP:g} and 2 zeta w dt <= {MAX_DAMPING_STEP:g}"
                 )
         J = robot.frame_jacobian(q)
-        self.hold_orientation = task.orientation != "free" and int(np.linalg.matrix_rank(J, tol=1e-6)) == 6
+        full = task.motion  # False: only the approach's damper along the normal (no motion task)
+        self.hold_orientation = full and task.orientation != "free" and int(np.linalg.matrix_rank(J, tol=1e-6)) == 6
         self.rows = 6 if self.hold_orientation else 3  # the contact frame's rows the motion task controls
         rank = int(np.linalg.matrix_rank(J[: self.rows], tol=1e-6))
-        w_t, w_r = g.translation_frequency, g.rotation_frequency
+        w_t, w_r = (g.translation_frequency, g.rotation_frequency) if full else (0.0, 0.0)
         self._kp = np.array([w_t * w_t] * 3 + [w_r * w_r] * 3)[: self.rows]
         self._kd = np.array([2.0 * g.translation_damping * w_t] * 3 + [2.0 * g.rotation_damping * w_r] * 3)[: self.rows]
+        self.full = full
         n = ref.frame.normal
         self.K_i = None
-        if g.translation_integral > 0:
+        if full and g.translation_integral > 0:
             Jc = J[: self.rows]
             Lam = np.linalg.pinv(Jc @ np.linalg.solve(robot.mass_matrix(q), Jc.T), rcond=1e-8, hermitian=True)
             P = np.eye(3) - np.outer(n, n)
@@ -183,7 +185,7 @@ class MotionImpedance:
                     f"be <= {MAX_DAMPING_STEP:g}): approach_speed must be >= "
                     f"{task.nominal_force() * self.dt / m_n:.3g} m/s"
                 )
-        self._use_posture = task.posture and robot.nv > rank
+        self._use_posture = full and task.posture and robot.nv > rank
         if self._use_posture:
             inertia = np.diag(robot.mass_matrix(q))
             self.K_N = inertia * g.posture_frequency**2
@@ -234,6 +236,10 @@ class MotionImpedance:
             else:
                 error[3:] = pin.log3(ref.rotation[i] @ R.T)
                 rate[3:] = ref.angular_velocity[i] - twist[3:]
+        if not self.full:  # no motion task: only the approach's damper along the normal
+            out = np.zeros(self.rows)
+            out[:3] = -self.b_n * (v @ n) * n
+            return out
         accel = self._kp * error
         accel += self._kd * rate  # a*: no normal row (error and rate have none)
         _saturate(accel, 0, self.gains.max_acceleration)

@@ -128,6 +128,7 @@ class Task:
         object.__setattr__(self, "align_time", positive("align_time", self.align_time))
         if self.path is not None and not self.motion:
             raise ConfigError("a path needs the motion subspace controlled: motion must be true")
+        # approach_speed without motion: the law still damps the normal (a damper along n only)
 
     @classmethod
     def fixed(cls, target: ForceTarget) -> Task:

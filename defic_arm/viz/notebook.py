@@ -17,13 +17,18 @@ from defic_arm.viz.export import page_html
 
 def inline(robot: Robot, trajectory: Trajectory, *, height: int = 480, fps: float = 15, **kwargs: Any) -> Any:
     """An ``IPython.display.HTML`` object showing the run's animation in an iframe (end a cell with it)."""
+    import warnings
+
     from IPython.display import HTML
 
     page = page_html(robot, trajectory, fps=fps, **kwargs)
-    return HTML(
+    frame = (
         f'<iframe srcdoc="{html.escape(page, quote=True)}" style="width: 100%; height: {int(height)}px; '
         'border: 1px solid #ddd;" sandbox="allow-scripts"></iframe>'
     )
+    with warnings.catch_warnings():  # IPython suggests IFrame, which takes a URL: srcdoc is the point here
+        warnings.filterwarnings("ignore", message="Consider using IPython.display.IFrame")
+        return HTML(frame)
 
 
 __all__ = ["inline"]

@@ -114,8 +114,10 @@ def plot_run(traj: Trajectory, *, figure: Figure | None = None) -> Figure:
     if np.all(np.isfinite(traj.ref_pos)) and traj.has_surface:
         gap = traj.ee_pos - traj.ref_pos
         tangential = gap - np.einsum("ij,ij->i", gap, traj.normal)[:, None] * traj.normal
-        ax.plot(traj.t, 1e3 * np.linalg.norm(tangential, axis=1), label="path error (tangential)")
-        ax.set_ylabel("path error [mm]")
+        moving = np.ptp(traj.ref_pos, axis=0).max() > 1e-6
+        what = "path error" if moving else "distance to the touch point"
+        ax.plot(traj.t, 1e3 * np.linalg.norm(tangential, axis=1), label=f"{what} (tangential)")
+        ax.set_ylabel(f"{what} [mm]")
         _limit(ax, [1e3 * np.linalg.norm(tangential, axis=1)], robust=True)
     else:
         for i, c in enumerate("xyz"):
