@@ -247,7 +247,9 @@ class TaskSection:
             object.__setattr__(self, "profile", dict(self.profile))
         if self.force is not None:
             object.__setattr__(self, "force", positive("task.force", self.force))
-        if not (isinstance(self.approach_speed, str) and self.approach_speed == "auto"):
+        if isinstance(self.approach_speed, str) and self.approach_speed == "none":
+            object.__setattr__(self, "approach_speed", None)  # TOML has no null: "none" is the paper's free approach
+        elif not (isinstance(self.approach_speed, str) and self.approach_speed == "auto"):
             object.__setattr__(self, "approach_speed", _optional("task.approach_speed", self.approach_speed))
         object.__setattr__(self, "touch_threshold", positive("task.touch_threshold", self.touch_threshold))
         object.__setattr__(self, "dwell", positive("task.dwell", self.dwell, allow_zero=True))

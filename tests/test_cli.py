@@ -112,7 +112,9 @@ def test_the_summary_reports_the_residual_of_17_by_phase(tmp_path):
                 "--set",
                 'controller.momentum="exact"',
                 "--set",
-                "motion.enabled=false",  # (17) is the paper's loop: no motion task in it
+                "motion.enabled=false",  # (17) is the paper's loop: no motion task in it ...
+                "--set",
+                'task.approach_speed="none"',  # ... and no approach damping
                 "--controller",
                 "defic",
                 "--out",

@@ -111,7 +111,8 @@ def test_the_motion_task_brings_every_joint_to_rest_where_pure_defic_drifts():
     """Pure DEFIC (17) has neither stiffness nor damping on the motions that keep the contact point still: on the
     wall the Panda keeps moving. With the motion task (tangent, orientation, posture inside the law) every joint
     speed falls below 1e-4 rad/s within 3 s, and the force still settles exactly."""
-    pure = panda_experiment(["motion.enabled=false", "simulation.duration=4.0"], "defic").run()
+    paper = ["motion.enabled=false", 'task.approach_speed="none"', "simulation.duration=4.0"]
+    pure = panda_experiment(paper, "defic").run()
     held = panda_experiment(["simulation.duration=4.0"], "defic").run()
     late = pure.t >= 3.0
     print(
