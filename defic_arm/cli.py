@@ -61,6 +61,13 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--frame", help="with --robot: the contact frame (default: the package's tool-frame rule)")
     p.add_argument("--force", type=float, help="with --robot: pushing force [N] (default 10)")
     p.add_argument("--direction", help="with --robot: x,y,z from the tool to the surface (default: a table below)")
+    p.add_argument(
+        "--package-dir",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="with --robot URDF: a folder where its package:// meshes are found (repeatable; ROS_PACKAGE_PATH too)",
+    )
     p.add_argument("--controller", help=f"law to run instead of the scenario's: {laws}")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a setting")
     p.add_argument("--out", required=True, help="output folder")
@@ -124,14 +131,16 @@ def _simulate(args: argparse.Namespace) -> int:
             frame=args.frame,
             force=10.0 if args.force is None else args.force,
             direction=direction,
+            package_dirs=args.package_dir,
             overrides=args.set,
         )
     else:
         given = [f"--{n}" for n in ("frame", "force", "direction") if getattr(args, n) is not None]
+        given += ["--package-dir"] if args.package_dir else []
         if given:
             raise ConfigError(
                 f"{', '.join(given)} only go with --robot; with a scenario, set them in the file or with --set "
-                "(robot.frame, task.force, surface.direction)"
+                "(robot.frame, task.force, surface.direction, robot.package_dirs)"
             )
     result = run_scenario(
         scenario,

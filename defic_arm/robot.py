@@ -24,11 +24,23 @@ import pinocchio as pin
 from defic_arm.errors import ConfigError, RobotLoadError, UnknownFrameError, UnknownRobotError, suggest
 from defic_arm.validation import finite_vector, positive
 
-#: Joints whose name matches this pattern are locked by ``locked_joints="auto"`` (grippers and fingers).
-AUTO_LOCK_PATTERN = re.compile(r"finger|gripper|jaw", re.IGNORECASE)
+#: Joints whose name matches this pattern are locked by ``locked_joints="auto"``: grippers and fingers, the
+#: joints of a hand's digits (``thumb``, ``index``, ``middle``, ``ring``, ``little``, ``pinky`` followed by a
+#: number or a joint word: ``hand_index_flex_1_joint``, ``Right_middle_q1``, ``RThumb1``; not ``middle_lumbar_Z``),
+#: and the wheels and casters of a mobile base.
+AUTO_LOCK_PATTERN = re.compile(
+    r"finger|gripper|jaw|wheel|caster"
+    r"|(?:^|_|(?<=[LR]))(?:thumb|index|middle|ring|little|pinky|mrl)(?:_?\d|_q\d|_abd|_flex|_virtual|_joint)",
+    re.IGNORECASE,
+)
 
-#: Frame names that the default contact-frame rule prefers, in this order of preference.
-TOOL_FRAME_HINTS = ("tcp", "tool", "end_effector", "ee", "eef", "tip", "hand")
+#: Frame names that the default contact-frame rule prefers, in this order of preference: regular expressions
+#: searched in the lower-cased name (``gripper$``: a name that ends with it, Baxter's ``right_gripper``).
+TOOL_FRAME_HINTS = ("tcp", "tool", "end_effector", "ee", "eef", "tip", "gripper$", "hand")
+
+#: Frames of a hand's fingers and digits, which the default contact-frame rule passes over when the deepest
+#: joint also carries another frame (the palm, the wrist, the gripper's end point).
+DIGIT_FRAME_PATTERN = re.compile(r"finger|(?:^|_|(?<=[LR]))(?:thumb|index|middle|ring|little|pinky)(?:_|\d|$)", re.I)
 
 WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -44,6 +56,8 @@ class RobotSource:
         srdf: Absolute path of the SRDF with the reference posture, or ``""``.
         ref_posture: Name of the SRDF group state used as reference posture.
         has_rotor_parameters: Whether the SRDF carries rotor inertias to read.
+        floating_base: Whether example-robot-data gives the robot a free-flyer root joint (legged robots,
+            humanoids, drones, mobile bases, some desk arms); defic_arm welds that base to the world.
     """
 
     name: str
@@ -52,6 +66,7 @@ class RobotSource:
     srdf: str = ""
     ref_posture: str = ""
     has_rotor_parameters: bool = False
+    floating_base: bool = False
 
 
 @cache
@@ -126,6 +141,7 @@ def resolve_source(name_or_urdf: str | os.PathLike[str], package_dirs: Sequence[
         srdf=srdf if loader.srdf_filename else "",
         ref_posture=loader.ref_posture,
         has_rotor_parameters=loader.has_rotor_parameters,
+        floating_base=bool(loader.free_flyer),
     )
 
 
@@ -187,9 +203,10 @@ def default_contact_frame(model: pin.Model) -> str:
 
     The rule: take the frames attached to the deepest joint of the tree (most joints between it and the root;
     the last such joint in the model's order), body and operational frames before joint frames; among them
-    prefer a name containing one of
-    :data:`TOOL_FRAME_HINTS` (in that order), else the frame farthest from that joint. This skips frames like
-    Baxter's ``sonar_ring`` that close the model's frame list but hang off the torso.
+    pass over the frames of fingers (:data:`DIGIT_FRAME_PATTERN`) unless nothing else is left; among the rest
+    prefer a name matching one of :data:`TOOL_FRAME_HINTS` (in that order), else the frame farthest from that
+    joint. This skips frames like Baxter's ``sonar_ring`` that close the model's frame list but hang off the
+    torso, and a finger tip of a hand whose digits are locked (TIAGo's, Baxter's gripper).
     """
     depth = [0] * model.njoints
     for j in range(1, model.njoints):
@@ -200,8 +217,9 @@ def default_contact_frame(model: pin.Model) -> str:
     candidates = bodies or attached
     if not candidates:
         raise RobotLoadError("the model has no frame to use as contact frame")
+    candidates = [f for f in candidates if not DIGIT_FRAME_PATTERN.search(f.name)] or candidates
     for hint in TOOL_FRAME_HINTS:
-        hits = [f for f in candidates if hint in f.name.lower()]
+        hits = [f for f in candidates if re.search(hint, f.name.lower())]
         if hits:
             return max(hits, key=lambda f: np.linalg.norm(f.placement.translation)).name
     return max(candidates, key=lambda f: np.linalg.norm(f.placement.translation)).name
@@ -353,7 +371,11 @@ class Robot:
                 full, self.source.urdf, pin.GeometryType.VISUAL, package_dirs=list(self.source.package_dirs)
             )
         except (RuntimeError, ValueError) as err:
-            raise RobotLoadError(f"cannot load the meshes of {self.source.urdf!r}: {err}") from err
+            raise RobotLoadError(
+                f"cannot load the meshes of {self.source.urdf!r}: {err} Searched: "
+                f"{', '.join(self.source.package_dirs) or 'no folder'}; give the folder holding the package with "
+                "--package-dir, robot.package_dirs or ROS_PACKAGE_PATH"
+            ) from err
         if not self.locked_joints:
             return geom
         ids = _joint_ids(full, self.locked_joints)
@@ -366,7 +388,20 @@ class Robot:
             ) from err
         return geoms[0]
 
+    def check_meshes(self) -> None:
+        """Find the visual meshes now (``package://`` URIs included): a missing one is reported before a run.
+
+        Raises:
+            RobotLoadError: A mesh cannot be found (the folders searched are ``source.package_dirs``).
+        """
+        self.visual_model  # noqa: B018 -- loading it is the check; it is cached for the viewer
+
     # ------------------------------------------------------------------ shape and names
+    @property
+    def welded_base(self) -> bool:
+        """Whether the robot's floating base (example-robot-data's free flyer) is welded to the world here."""
+        return self.source is not None and self.source.floating_base
+
     @property
     def nq(self) -> int:
         """Size of a configuration vector."""
@@ -522,7 +557,12 @@ def _reduce_configuration(full: pin.Model, reduced: pin.Model, q_full: np.ndarra
 
 
 def describe_robots(names: Sequence[str] | None = None) -> list[str]:
-    """One line per example-robot-data robot: its size and default contact frame, or why it cannot serve."""
+    """One line per example-robot-data robot: its size, base and default contact frame, or why it cannot serve.
+
+    ``base=welded`` marks a robot that example-robot-data describes with a floating base (legged robots,
+    humanoids, drones, mobile bases): defic_arm loads it with that base welded to the world, as a fixed-base
+    tree, which suits an arm mounted on it but not a robot that stands or flies.
+    """
     rows = []
     for name in names or example_robot_names():
         try:
@@ -530,6 +570,7 @@ def describe_robots(names: Sequence[str] | None = None) -> list[str]:
         except Exception as err:
             rows.append(f"{name:<28} cannot serve: {err}".splitlines()[0][:160])
             continue
+        base = "welded" if robot.welded_base else "fixed"
         locked = f", locked: {', '.join(robot.locked_joints)}" if robot.locked_joints else ""
-        rows.append(f"{name:<28} nq={robot.nq:<3} nv={robot.nv:<3} frame={robot.frame_name}{locked}")
+        rows.append(f"{name:<28} nq={robot.nq:<3} nv={robot.nv:<3} base={base:<6} frame={robot.frame_name}{locked}")
     return rows

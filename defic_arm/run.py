@@ -73,6 +73,8 @@ class RunResult:
             unit = UNITS.get(key, "")
             rows.append((key, f"{value} {unit}".strip()))
         rows.append(("outcome", self.outcome))
+        if self.experiment.plant.welded_base:
+            rows.append(("base", "welded to the world (example-robot-data gives this robot a floating base)"))
         width = max(len(k) for k, _ in rows)
         lines = [f"{k:<{width}}  {v}" for k, v in rows]
         if self.message:
@@ -118,6 +120,8 @@ def run_scenario(
         raise TrajectoryFormatError(f"figure format {bad[0]!r} is not one of {', '.join(FIGURE_FORMATS)}")
     folder = check_output_folder(out)
     experiment = build(scenario, controller=controller)
+    if html:
+        experiment.plant.check_meshes()
     run_id = uuid.uuid4().hex
     with FolderLock(folder):
         message = None
@@ -135,7 +139,8 @@ def run_scenario(
         names += ["run.html"] if html and outcome != "diverged" else []
         remove_stale(folder, list(RUN_FILES), set(names))
         files = [traj.save(folder / "run.npz")]
-        payload = {"run_id": run_id, "scenario": scenario.name} | record | {"units": UNITS}
+        payload = {"run_id": run_id, "scenario": scenario.name, "welded_base": experiment.plant.welded_base}
+        payload |= record | {"units": UNITS}
         files.append(write_json(folder / "summary.json", payload))
         if csv:
             files.append(traj.to_csv(folder / "run.csv"))
@@ -161,7 +166,12 @@ def robot_of(trajectory: Trajectory) -> Robot:
     meta = trajectory.meta
     if not meta.get("robot_source"):
         raise TrajectoryFormatError("the trajectory does not name its robot (meta 'robot_source' is missing)")
-    return Robot.load(meta["robot_source"], frame=meta.get("frame"), locked_joints=meta.get("locked_joints", "auto"))
+    return Robot.load(
+        meta["robot_source"],
+        frame=meta.get("frame"),
+        locked_joints=meta.get("locked_joints", "auto"),
+        package_dirs=meta.get("package_dirs", ()),
+    )
 
 
 def view(path: str | os.PathLike[str], out: str | os.PathLike[str] | None = None) -> Path:

@@ -598,6 +598,7 @@ class Scenario:
         frame: str | None = None,
         force: float = 10.0,
         direction: list[float] | None = None,
+        package_dirs: list[str] | None = None,
         overrides: list[str] | None = None,
     ) -> Scenario:
         """A scenario for any arm with no file: push with ``force`` [N] on a table 5 cm from the tool.
@@ -606,7 +607,8 @@ class Scenario:
         subspace holds the touch point, the tool's orientation and a redundant arm's posture
         (:mod:`defic_arm.controllers.motion`), approaching at an ``"auto"`` speed within the joints' velocity
         limits; the force rises over :data:`FOR_ROBOT_RAMP`. Every other setting keeps its default ("auto"
-        posture, direction and physics step). ``robot`` is an example-robot-data name or a URDF path.
+        posture, direction and physics step). ``robot`` is an example-robot-data name or a URDF path, whose
+        ``package://`` meshes are looked up in ``package_dirs`` (then ``ROS_PACKAGE_PATH``).
         """
         key = "urdf" if robot.lower().endswith(".urdf") or os.sep in robot else "name"
         ramp = {"kind": "ramp", "start": 0.0, "end": force, "t0": 0.0, "t1": FOR_ROBOT_RAMP}
@@ -622,6 +624,8 @@ class Scenario:
             raw["robot"]["frame"] = frame
         if direction is not None:
             raw["surface"]["direction"] = list(direction)
+        if package_dirs:
+            raw["robot"]["package_dirs"] = [str(Path(d).resolve()) for d in package_dirs]
         return cls.from_dict(raw, base_dir=Path.cwd(), overrides=overrides)
 
     def replace(self, **changes: Mapping[str, Any]) -> Scenario:

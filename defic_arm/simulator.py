@@ -345,6 +345,8 @@ class _Log:
             "robot": plant.model.name,
             "robot_source": plant.source.name or plant.source.urdf if plant.source else "",
             "frame": plant.frame_name,
+            "package_dirs": list(plant.source.package_dirs) if plant.source else [],
+            "welded_base": plant.welded_base,
             "locked_joints": list(plant.locked_joints),
             "joint_names": plant.joint_names,
             "joints": [

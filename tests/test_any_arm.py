@@ -86,7 +86,7 @@ def test_a_surface_out_of_reach_is_reported_before_the_run():
 def test_robots_listing_names_the_frame_each_would_use_or_why_it_cannot_serve():
     rows = {r.split()[0]: r for r in describe_robots(["panda", "baxter", "cassie", "iris"])}
     assert "frame=panda_hand_tcp" in rows["panda"]
-    assert "frame=r_gripper_l_finger_tip" in rows["baxter"]
+    assert "frame=right_gripper" in rows["baxter"] and "base=fixed" in rows["baxter"]
     assert "cannot serve: robot 'cassie' is described by an SDF file" in rows["cassie"]
     assert "cannot serve: the model has no actuated joint left" in rows["iris"]
 

@@ -129,3 +129,23 @@ def test_the_summary_reports_the_residual_of_17_by_phase(tmp_path):
     residual = summary["residual_17_rms"]
     assert set(residual) == {"approach", "contact", "force_error_contact"}
     assert residual["approach"] < 0.1
+
+
+def test_a_disk_that_takes_no_more_bytes_gives_the_clear_error_and_keeps_the_earlier_file(tmp_path):
+    """The file-size limit of the process (RLIMIT_FSIZE, the kernel's EFBIG, like a full disk's ENOSPC) stops the
+    save of run.npz: exit 2 naming the file, the earlier run.npz intact, no temporary file left."""
+    import resource
+    import signal
+
+    def small_disk() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))
+
+    (tmp_path / "run.npz").write_bytes(b"earlier run")
+    args = [sys.executable, "-m", "defic_arm.cli", "simulate", "rail_1dof", "--out", str(tmp_path), "--quiet"]
+    done = subprocess.run(args, preexec_fn=small_disk, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 2, done.stderr
+    assert f"cannot write '{tmp_path / 'run.npz'}': File too large" in done.stderr
+    assert "Traceback" not in done.stderr
+    assert (tmp_path / "run.npz").read_bytes() == b"earlier run"
+    assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".run.npz.")]

@@ -7,6 +7,8 @@ import pytest
 from conftest import panda_experiment
 
 from defic_arm.analysis import closed_loop_residual, summarize, workless_torques
+from defic_arm.controllers import make_controller
+from defic_arm.targets.force import ForceTarget
 
 K_I = 50.0  # panda_wall.toml
 FREE_FLIGHT = [
@@ -64,8 +66,28 @@ def test_paper_momentum_carries_the_workless_residual_through_q_of_s(paper):
     assert mismatch < 0.02 * res
 
 
-def test_the_two_momentum_forms_move_the_arm_differently(exact, paper):
-    assert np.abs(exact[0].q[-1] - paper[0].q[-1]).max() > 1e-3
+def test_the_two_momentum_forms_differ_by_the_integral_of_the_workless_torque(exact, paper):
+    """Fed the same states, the exact (C^T qd) and the paper's (1/2 Mdot qd) momentum integrals differ by
+    sum dt 1/2 (C^T - C) qd exactly (to 1e-9 N m s): that workless torque is all that tells them apart. Run
+    closed loop, the difference moves the arm: the final postures differ by more than 0.02 rad (0.047 measured)."""
+    traj, _, w = exact
+    robot = panda_experiment(FREE_FLIGHT).plant
+    target = ForceTarget("force", [5.0, 0.0, 0.0])
+    laws = {m: make_controller("defic", robot.copy(), target, traj.dt, K_I=K_I, momentum=m) for m in ("exact", "paper")}
+    for law in laws.values():
+        law.reset(traj.q[0], traj.v[0])
+        for k in range(len(traj) - 1):
+            law.torque(traj.q[k], traj.v[k], np.zeros(6))
+    z = {m: law.states["z_momentum"] for m, law in laws.items()}
+    expected = traj.dt * w.sum(axis=0)
+    moved = np.abs(exact[0].q[-1] - paper[0].q[-1]).max()
+    print(
+        f"|z_exact - z_paper| = {np.linalg.norm(z['exact'] - z['paper']):.4f} N m s, |sum dt w| = "
+        f"{np.linalg.norm(expected):.4f}; final posture difference {moved:.3f} rad"
+    )
+    assert np.linalg.norm(expected) > 0.05  # N m s: the workless torque is not negligible here
+    np.testing.assert_allclose(z["exact"] - z["paper"], expected, atol=1e-9)
+    assert moved > 0.02
 
 
 def _energy_drift(physics_dt: float) -> tuple[float, float]:
@@ -103,3 +125,33 @@ def test_panda_settles_on_the_wall_at_the_desired_force(law):
     print(s)
     assert abs(s.final_force_error_rel) < 0.02
     assert s.settling_time is not None and s.settling_time < 1.0
+
+
+@pytest.mark.parametrize("damping", ["joint", "task"])
+def test_defic_ad_reaches_its_target_loop_with_the_damping_b_on_seven_joints(damping):
+    """DEFIC-AD's target loop, M qdd + C qd + B qd = J^T (f_ext - f_des), in free flight on the Panda: the
+    residual of (17) is -B qd up to the discretisation, |r + B qd| < 2 % of max |B qd| (B = 8 I in joint space,
+    J^T diag(60) J at the tool in task space), while B qd itself is not small (> 1 N m)."""
+    b_hat = "8.0" if damping == "joint" else "60.0"
+    ex = panda_experiment(
+        [*FREE_FLIGHT, 'controller.momentum="exact"', f'controller.damping="{damping}"', f"controller.b_hat={b_hat}"],
+        "defic_ad",
+    )
+    traj = ex.run()
+    r = closed_loop_residual(ex.plant, traj)
+    if damping == "joint":
+        Bv = 8.0 * traj.v[:-1]
+    else:
+        Bv = np.array(
+            [
+                ex.plant.frame_jacobian(q)[:3].T @ (60.0 * ex.plant.frame_jacobian(q)[:3] @ v)
+                for q, v in zip(traj.q[:-1], traj.v[:-1], strict=True)
+            ]
+        )
+    damper, mismatch = np.linalg.norm(Bv, axis=1).max(), np.linalg.norm(r + Bv, axis=1).max()
+    print(
+        f"defic_ad ({damping}): max |B qd| = {damper:.3f} N m, max |r + B qd| = {mismatch:.4f} N m, "
+        f"max |r| = {np.linalg.norm(r, axis=1).max():.3f}"
+    )
+    assert damper > 1.0
+    assert mismatch < 0.02 * damper

@@ -127,3 +127,30 @@ def test_defic_momentum_term_on_an_arm_is_m_qd_minus_the_integral(panda, rng, mo
     h = 0.5 * panda.mass_matrix_derivative(q, v) @ v if momentum == "paper" else C.T @ v
     np.testing.assert_allclose(ctrl.states["z_momentum"], 1e-3 * h, atol=1e-12)
     assert np.linalg.norm(0.5 * (C + C.T) @ v - C.T @ v) > 0.1  # the two forms really differ here
+
+
+@pytest.mark.parametrize(
+    ("momentum", "inertia"), [("paper", "full"), ("exact", "full"), ("paper", "diagonal"), ("exact", "diagonal")]
+)
+def test_the_momentum_integrand_of_each_form_and_inertia_model(panda, rng, momentum, inertia):
+    """One tick from rest of the integrators, at a random state: int(h) grows by dt/2 (C + C^T) qd (the paper's
+    1/2 Mdot qd), dt C^T qd (exact), or dt diag(C) qd with the diagonal inertia, whose own 1/2 Mdot is diag(C) in
+    both forms: to 1e-12 N m s."""
+    dt = 1e-3
+    law = make_controller(
+        "defic", panda.copy(), ForceTarget("force", [0.0, 0.0, 5.0]), dt, K_I=30.0, momentum=momentum, inertia=inertia
+    )
+    for _ in range(3):
+        q = rng.uniform(panda.model.lowerPositionLimit, panda.model.upperPositionLimit)
+        v = rng.normal(size=panda.nv)
+        law.reset(q, v)
+        law.torque(q, v, np.zeros(6))
+        C = panda.coriolis_matrix(q, v)
+        if inertia == "diagonal":
+            expected = dt * np.diag(C) * v
+        elif momentum == "exact":
+            expected = dt * C.T @ v
+        else:
+            expected = dt * 0.5 * (C + C.T) @ v
+        np.testing.assert_allclose(law.states["z_momentum"], expected, atol=1e-12)
+        assert np.linalg.norm(expected) > 1e-4  # the state moves: the integrand is not zero here

@@ -7,7 +7,8 @@ import pinocchio as pin
 import pytest
 
 from defic_arm.errors import ConfigError, RobotLoadError, UnknownFrameError, UnknownRobotError
-from defic_arm.robot import Robot, default_contact_frame
+from defic_arm.robot import Robot, default_contact_frame, describe_robots
+from defic_arm.scenario import scenario_dir
 
 EPS = 1e-6
 
@@ -97,18 +98,106 @@ def test_panda_fingers_are_locked_and_the_tool_frame_is_the_tcp(panda):
     np.testing.assert_allclose(panda.q_ref, [0, -0.785398, 0, -2.35619, 0, 1.5707, 0.785398], atol=1e-6)
 
 
-def test_continuous_joints_give_nq_different_from_nv(kinova):
-    assert (kinova.nq, kinova.nv) == (9, 6)
+def test_continuous_joints_take_cos_sin_pairs_on_the_unit_circle(kinova):
+    """A continuous joint takes two coordinates (cos, sin) for one velocity: the package's nq - nv is the number of
+    such joints, and its reference posture puts every pair on the unit circle (to 1e-12)."""
+    continuous = [jm for jm in kinova.model.joints[1:] if jm.nq == 2 and jm.nv == 1]
+    assert continuous, "the Kinova Gen2 of example-robot-data has continuous joints: the case under test"
+    assert kinova.nq - kinova.nv == len(continuous)
+    for jm in continuous:
+        c, s = kinova.q_ref[jm.idx_q : jm.idx_q + 2]
+        assert c * c + s * s == pytest.approx(1.0, abs=1e-12)
 
 
-@pytest.mark.parametrize(("name", "frame"), [("ur5", "tool0"), ("baxter", "r_gripper_l_finger_tip")])
+@pytest.mark.parametrize(
+    ("name", "frame"),
+    [
+        ("ur5", "tool0"),
+        ("baxter", "right_gripper"),
+        ("tiago", "wrist_ft_tool_link"),
+        ("g1_with_hands", "right_hand_palm_link"),
+    ],
+)
 def test_default_contact_frame_rule(name, frame):
-    """The deepest joint's body frames, tool-like names first: not Baxter's last frame, sonar_ring."""
+    """The deepest joint's body frames, tool-like names first, fingers last: not Baxter's last frame, sonar_ring,
+    nor a finger tip of its gripper, TIAGo's or the G1's hand."""
     robot = Robot.load(name)
     assert robot.frame_name == frame
     assert default_contact_frame(robot.model) == frame
     if name == "baxter":
         assert robot.model.frames[len(robot.model.frames) - 1].name == "sonar_ring"
+
+
+def test_the_digits_of_a_hand_and_the_wheels_of_a_base_are_locked_but_not_a_spine():
+    tiago = Robot.load("tiago")
+    left = [n for n in tiago.joint_names if n.startswith(("hand_", "wheel_", "caster_"))]
+    assert left == [], f"TIAGo keeps hand or wheel joints {left}"
+    assert {"hand_mrl_joint", "hand_thumb_joint", "wheel_left_joint"} <= set(tiago.locked_joints)
+    assert [n for n in tiago.joint_names if n.startswith("arm_")] == [f"arm_{i}_joint" for i in range(1, 8)]
+    human = Robot.load("human")
+    assert "middle_lumbar_Z" in human.joint_names and not human.locked_joints
+
+
+@pytest.mark.parametrize(("name", "welded"), [("panda", False), ("so100", True), ("solo12", True), ("tiago", False)])
+def test_a_floating_base_is_reported_welded_in_the_listing_and_the_robot(name, welded):
+    """example-robot-data's free flyer (legged robots, humanoids, some desk arms): loaded welded to the world,
+    and said so in ``defic-arm robots`` and on the robot."""
+    assert Robot.load(name).welded_base is welded
+    (row,) = describe_robots([name])
+    assert ("base=welded" in row) is welded and ("base=fixed" in row) is not welded
+
+
+_STL = (
+    "solid t\n"
+    + "".join(
+        f"facet normal 0 0 1\nouter loop\n{a}\n{b}\n{c}\nendloop\nendfacet\n"
+        for a, b, c in [
+            ("vertex 0 0 0", "vertex 0.05 0 0", "vertex 0 0.05 0"),
+            ("vertex 0 0 0", "vertex 0 0 0.05", "vertex 0.05 0 0"),
+        ]
+    )
+    + "endsolid t\n"
+)
+
+
+def _urdf_with_package_mesh(tmp_path):
+    """The rail with its carriage drawn by ``package://mypkg/meshes/box.stl``, a package kept in ``share/``."""
+    mesh = tmp_path / "share" / "mypkg" / "meshes" / "box.stl"
+    mesh.parent.mkdir(parents=True)
+    mesh.write_text(_STL)
+    urdf = tmp_path / "robot" / "rail_mesh.urdf"
+    urdf.parent.mkdir()
+    text = (scenario_dir() / "rail_1dof.urdf").read_text()
+    assert '<box size="0.1 0.1 0.1"/>' in text
+    urdf.write_text(text.replace('<box size="0.1 0.1 0.1"/>', '<mesh filename="package://mypkg/meshes/box.stl"/>'))
+    return urdf, tmp_path / "share", mesh
+
+
+def test_package_meshes_are_found_in_the_package_dirs_or_reported_naming_the_folders_searched(tmp_path, monkeypatch):
+    urdf, share, mesh = _urdf_with_package_mesh(tmp_path)
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    with pytest.raises(
+        RobotLoadError, match=r"package://mypkg/meshes/box\.stl could not be found.*Searched: .*--package-dir"
+    ):
+        Robot.load(urdf).check_meshes()
+    paths = [g.meshPath for g in Robot.load(urdf, package_dirs=[str(share)]).visual_model.geometryObjects]
+    assert str(mesh) in paths
+    monkeypatch.setenv("ROS_PACKAGE_PATH", str(share))  # the ROS convention
+    assert str(mesh) in [g.meshPath for g in Robot.load(urdf).visual_model.geometryObjects]
+
+
+def test_a_missing_mesh_stops_an_html_run_before_it_starts(tmp_path, monkeypatch, capsys):
+    from defic_arm.cli import main
+
+    urdf, share, _ = _urdf_with_package_mesh(tmp_path)
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    out = tmp_path / "out"
+    assert main(["simulate", "--robot", str(urdf), "--html", "--quiet", "--out", str(out)]) == 2
+    assert "box.stl could not be found" in capsys.readouterr().err
+    assert not (out / "run.npz").exists()
+    args = ["simulate", "--robot", str(urdf), "--package-dir", str(share), "--html", "--quiet", "--out", str(out)]
+    assert main(args) == 0
+    assert (out / "run.html").is_file()
 
 
 def test_scaled_copy_scales_the_inertia_and_leaves_the_original(panda, rng):
@@ -147,6 +236,37 @@ def test_unknown_frame_lists_the_frames():
 def test_unknown_locked_joint_lists_the_joints():
     with pytest.raises(UnknownFrameError, match="unknown joint 'finger'.*joints: panda_joint1"):
         Robot.load("panda", locked_joints=["finger"])
+
+
+def test_a_payload_adds_exactly_the_gravity_torque_of_its_point_mass(panda, rng):
+    """g_payload(q) - g(q) = J_v(p)^T m (-gravity), p the payload point (contact frame origin + R com), with
+    J_v(p) = J_v - [R com]x J_w the Jacobian of that point: to 1e-10 N m at random postures. The total mass
+    grows by m exactly."""
+    m, com = 2.0, np.array([0.01, -0.02, 0.1])
+    heavy = panda.with_payload(m, com)
+    gravity = panda.model.gravity.linear
+    for q, _ in _states(panda, rng):
+        J = panda.frame_jacobian(q)
+        offset = panda.frame_placement(q).rotation @ com
+        J_point = J[:3] - pin.skew(offset) @ J[3:]
+        np.testing.assert_allclose(heavy.gravity(q) - panda.gravity(q), J_point.T @ (-m * gravity), atol=1e-10)
+    masses = [sum(r.model.inertias[i].mass for i in range(1, r.model.njoints)) for r in (panda, heavy)]
+    assert masses[1] - masses[0] == pytest.approx(m, abs=1e-12)
+
+
+def test_the_apparent_mass_is_the_ratio_of_a_push_to_the_acceleration_it_gives(panda, rng):
+    """A force F along n at the contact frame, at rest, changes the forward-dynamics (ABA) acceleration of the
+    frame along n by F / m_n: m_n of :meth:`Robot.apparent_mass` (built on CRBA) against ABA, to 1e-8 relative."""
+    F = 1.0
+    for q, _ in _states(panda, rng):
+        n = rng.normal(size=3)
+        n /= np.linalg.norm(n)
+        zero = np.zeros(panda.nv)
+        J = panda.frame_jacobian(q)[:3]
+        a0 = pin.aba(panda.model, panda.data, q, zero, zero)
+        a1 = pin.aba(panda.model, panda.data, q, zero, J.T @ (F * n))
+        measured = F / float(n @ J @ (a1 - a0))
+        assert panda.apparent_mass(q, n) == pytest.approx(measured, rel=1e-8)
 
 
 def test_apparent_mass_of_the_rail_is_its_mass(rail):

@@ -124,18 +124,6 @@ def test_the_motion_task_brings_every_joint_to_rest_where_pure_defic_drifts():
     assert abs(summarize(held).final_force_error_rel) < 1e-4
 
 
-def test_payload_adds_its_mass_at_the_tool(panda):
-    heavy = panda.with_payload(2.0, [0.0, 0.0, 0.1])
-    q = panda.q_ref
-    n = np.array([1.0, 0.0, 0.0])
-    # the payload's weight appears in g(q) as J_v(payload point)^T m g
-    dg = heavy.gravity(q) - panda.gravity(q)
-    assert np.linalg.norm(dg) > 1.0
-    assert heavy.apparent_mass(q, n) > panda.apparent_mass(q, n) + 1.0
-    total = sum(heavy.model.inertias[i].mass for i in range(1, heavy.model.njoints))
-    assert total == pytest.approx(sum(panda.model.inertias[i].mass for i in range(1, panda.model.njoints)) + 2.0)
-
-
 def test_the_exact_momentum_shrinks_the_approach_residual_of_17_on_every_shipped_arm():
     from defic_arm.studies.momentum import compare
 
