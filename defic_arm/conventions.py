@@ -32,7 +32,7 @@ def push_force(normal: np.ndarray, magnitude: float) -> np.ndarray:
 
     Returns ``magnitude * n`` with ``n`` normalised: the force the surface should exert on the robot.
     """
-    return positive("push magnitude", magnitude) * unit_vector("surface normal", normal)
+    return positive("push_force magnitude", magnitude) * unit_vector("push_force normal", normal)
 
 
 def normal_force(wrench_contact_world: np.ndarray, normal: np.ndarray) -> np.ndarray:

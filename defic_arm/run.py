@@ -183,19 +183,52 @@ def view(path: str | os.PathLike[str], out: str | os.PathLike[str] | None = None
     return export_html(robot_of(traj), traj, target)
 
 
-def demo(out: str | os.PathLike[str], *, progress: bool = False) -> list[Path]:
+def demo(out: str | os.PathLike[str], *, progress: bool = False, echo: Any = None) -> list[Path]:
     """The main job: the paper's figures, a Panda pushing on a wall, and a Panda polishing; returns the files.
 
     Fig. 5 and Fig. 6 on the rail, then the Panda with DEFIC on the wall and on a table along a circle:
-    summaries, plots and meshcat pages.
+    summaries, plots and meshcat pages. ``echo``, a function of one string (``print``, a logger's ``info``),
+    is given the headline numbers of what ran, each part as it is done: the paper's Table I beside the closed
+    form for each figure (:func:`defic_arm.paper.report`), then the Panda runs side by side (the outcome and
+    the metrics a reader of the README compares; ``summary.json`` holds all of them, with their units).
     """
-    from defic_arm.paper import write_figure
+    from defic_arm.paper import report, run_figure, write_figure
 
     out = Path(out)
     files: list[Path] = []
     for figure in (5, 6):
-        files += write_figure(figure, out / f"paper_fig{figure}")
+        curves = run_figure(figure)
+        files += write_figure(figure, out / f"paper_fig{figure}", curves=curves)
+        if echo is not None:
+            echo(report(figure, curves))
+    results: dict[str, RunResult] = {}
     for name in ("panda_wall", "panda_polish"):
-        result = run_scenario(name, out / name, html=True, progress=progress)
-        files += list(result.files)
+        results[name] = run_scenario(name, out / name, html=True, progress=progress)
+        files += list(results[name].files)
+    if echo is not None:
+        headline = {
+            "f_des_normal": "desired normal force",
+            "final_force": "final normal force",
+            "impact_speed": "approach speed at the impact",
+            "peak_contact_force": "peak contact force",
+            "settling_time": "settled within 2 % at",
+            "force_rms_error_rel": "normal force RMS error, working phase",
+            "path_rms_error": "path RMS error, working phase",
+            "orientation_max_error": "tool axis to the normal, max",
+            "max_velocity_ratio": "largest joint speed / its URDF limit",
+        }
+        rows = [("outcome", [r.outcome for r in results.values()])]
+        for key, text in headline.items():
+            values = [r.summary.to_dict().get(key) for r in results.values()]
+            if all(v is None for v in values):
+                continue
+            unit = UNITS.get(key, "")
+            scale, unit = (1e3, "mm") if unit == "m" else (100.0, "%") if not unit else (1.0, unit)
+            cells = ["-" if v is None else f"{scale * float(v):.4g}" for v in values]
+            rows.append((f"{text} [{unit}]", cells))
+        width = max(len(text) for text, _ in rows)
+        lines = ["The Panda runs (DEFIC; every metric and its unit in each folder's summary.json)", ""]
+        lines.append(f"{'':<{width}}  " + "  ".join(f"{name:>13}" for name in results))
+        lines += [f"{text:<{width}}  " + "  ".join(f"{c:>13}" for c in cells) for text, cells in rows]
+        echo("\n".join(lines))
     return files

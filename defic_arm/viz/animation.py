@@ -3,7 +3,8 @@
 Pinocchio's ``MeshcatVisualizer`` has no animation export, so the animation is built here from the geometry
 placements (``pin.forwardKinematics`` + ``pin.updateGeometryPlacements``) at the run's samples resampled to
 ``fps``. The animated nodes are the robot's visual geometry objects and the two force arrows; their paths are
-defined here and listed, with the rest of the scene, in :mod:`defic_arm.viz.scene`.
+defined here and listed, with the rest of the scene, in :mod:`defic_arm.viz.scene`. The arrows' scale and
+the camera are chosen in :mod:`defic_arm.viz.framing`.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from defic_arm.errors import ConfigError
 from defic_arm.robot import Robot
 from defic_arm.trajectory import Trajectory
 from defic_arm.validation import positive
+from defic_arm.viz.framing import ARROW_CAP, Extent, auto_force_scale, geometry_extent, points, reference_force
 from defic_arm.viz.recorder import _offline_visualizer
 
 #: Root of the robot's nodes; its visual geometry objects live under ``<ROBOT_NODE>/visuals``.
@@ -26,8 +28,10 @@ ROBOT_NODE = "robot"
 MEASURED_FORCE_NODE = "forces/measured"
 DESIRED_FORCE_NODE = "forces/desired"
 
-#: Length [m] of an arrow's head (the head shrinks on shorter arrows); the radii are in :mod:`~defic_arm.viz.scene`.
-ARROW_HEAD_LENGTH = 0.045
+#: An arrow's head length, as a share of the reference force's arrow (the head shrinks on shorter arrows).
+ARROW_HEAD_RATIO = 0.25
+#: Shortest head [m], so that a zero force scale still draws valid (vanishing) arrows.
+_MIN_HEAD_LENGTH = 1e-4
 
 _Y_AXIS = np.array([0.0, 1.0, 0.0])
 
@@ -39,6 +43,7 @@ class _ArrowKeys:
     transform_arrow_to_world: np.ndarray  # (F, 4, 4), the arrow's +y axis along the force
     shaft_length: np.ndarray  # (F,) [m]
     head_scale: np.ndarray  # (F,) in [0, 1]: arrows shorter than the head shrink, width included
+    head_length: float  # [m] of a full head
 
 
 def _check_inputs(robot: Robot, trajectory: Trajectory) -> None:
@@ -76,13 +81,21 @@ def _rotation_y_to(direction: np.ndarray) -> np.ndarray:
     return pin.Quaternion.FromTwoVectors(_Y_AXIS, direction).toRotationMatrix()
 
 
-def _arrow_keys(tip_world: np.ndarray, force_world: np.ndarray, force_scale: float) -> _ArrowKeys:
+def _arrow_keys(
+    tip_world: np.ndarray,
+    force_world: np.ndarray,
+    force_scale: float,
+    *,
+    head_length: float,
+    max_length: float = np.inf,
+) -> _ArrowKeys:
     """Arrow poses and lengths for forces (F, 3) [N] whose tips are at the points (F, 3) [m].
 
     The arrow ends at the point it acts on, as a push drawn on a free-body diagram: a contact force on the
     robot starts behind the surface and ends at the tool, instead of disappearing into the robot's links.
+    Its length is ``force_scale`` times the force, at most ``max_length`` [m].
     """
-    lengths = np.linalg.norm(force_world, axis=1) * force_scale  # (F,) [m]
+    lengths = np.minimum(np.linalg.norm(force_world, axis=1) * force_scale, max_length)  # (F,) [m]
     transforms = np.tile(np.eye(4), (len(lengths), 1, 1))
     rotation = np.eye(3)
     for i, (length, force) in enumerate(zip(lengths, force_world, strict=True)):
@@ -90,8 +103,8 @@ def _arrow_keys(tip_world: np.ndarray, force_world: np.ndarray, force_scale: flo
             rotation = _rotation_y_to(force / np.linalg.norm(force))
         transforms[i, :3, :3] = rotation
         transforms[i, :3, 3] = tip_world[i] - length * rotation[:, 1]
-    head = np.minimum(lengths, ARROW_HEAD_LENGTH)
-    return _ArrowKeys(transforms, lengths - head, head / ARROW_HEAD_LENGTH)
+    head = np.minimum(lengths, head_length)
+    return _ArrowKeys(transforms, lengths - head, head / head_length, head_length)
 
 
 def _geometry_placements(robot: Robot, visual_model: pin.GeometryModel, qs: np.ndarray) -> np.ndarray:
@@ -121,26 +134,53 @@ class _Frames:
     geometry_nodes: tuple[str, ...]  # (G,) scene paths of the visual geometry objects
     placements: np.ndarray  # (F, G, 4, 4) transform_geometry_to_world
     arrows: dict[str, _ArrowKeys]  # scene path of each force arrow -> its keys
+    force_scale: float  # [m/N] arrow length per newton
+    reference_force: float  # [N] the force the scale was chosen for
+    max_arrow_length: float  # [m] no arrow is longer (ARROW_CAP times the reference force's arrow)
+    extent: Extent  # the robot at every frame and the tool's path
+
+    @property
+    def arrow_length(self) -> float:
+        """Length [m] of the reference force's arrow: the arrows' width follows it."""
+        return self.force_scale * self.reference_force
+
+    @property
+    def capped_force(self) -> float:
+        """The force [N] above which arrows stop growing."""
+        return self.max_arrow_length / self.force_scale if self.force_scale > 0 else np.inf
 
 
-def _frames(robot: Robot, trajectory: Trajectory, fps: float, force_scale: float) -> _Frames:
-    """Validate the inputs and compute every frame's placements and arrows."""
+def _frames(robot: Robot, trajectory: Trajectory, fps: float, force_scale: float | None) -> _Frames:
+    """Validate the inputs and compute every frame's placements and arrows (``force_scale=None``: automatic)."""
     fps = positive("fps", fps)
-    force_scale = positive("force_scale", force_scale, allow_zero=True)
+    if force_scale is not None:
+        force_scale = positive("force_scale", force_scale, allow_zero=True)
     _check_inputs(robot, trajectory)
     samples = frame_samples(trajectory.t, fps)
     visual_model = robot.visual_model
+    placements = _geometry_placements(robot, visual_model, trajectory.q[samples])
+    extent = geometry_extent(visual_model, placements) + points(trajectory.ee_pos)
+    f_des = np.asarray(trajectory.f_des, dtype=float)
+    force = reference_force(f_des, trajectory.f_ext)
+    scale = auto_force_scale(extent.radius, force) if force_scale is None else force_scale
+    reference_length = scale * force
+    head_length = max(ARROW_HEAD_RATIO * reference_length, _MIN_HEAD_LENGTH)
+    max_length = ARROW_CAP * reference_length if reference_length > 0 else np.inf
     anchors = trajectory.ee_pos[samples]
-    arrows = {MEASURED_FORCE_NODE: _arrow_keys(anchors, trajectory.f_ext[samples, :3], force_scale)}
-    f_des = np.asarray(trajectory.f_des, dtype=float)[samples, :3]
-    if np.linalg.norm(f_des, axis=1).max() > 0:
-        arrows[DESIRED_FORCE_NODE] = _arrow_keys(anchors, f_des, force_scale)
+    keys = {"head_length": head_length, "max_length": max_length}
+    arrows = {MEASURED_FORCE_NODE: _arrow_keys(anchors, trajectory.f_ext[samples, :3], scale, **keys)}
+    if np.linalg.norm(f_des[samples, :3], axis=1).max() > 0:
+        arrows[DESIRED_FORCE_NODE] = _arrow_keys(anchors, f_des[samples, :3], scale, **keys)
     return _Frames(
         fps=fps,
         samples=samples,
         geometry_nodes=tuple(_geometry_node(obj.name) for obj in visual_model.geometryObjects),
-        placements=_geometry_placements(robot, visual_model, trajectory.q[samples]),
+        placements=placements,
         arrows=arrows,
+        force_scale=scale,
+        reference_force=force,
+        max_arrow_length=max_length,
+        extent=extent,
     )
 
 
@@ -156,7 +196,9 @@ def _animation(frames: _Frames) -> Animation:
     return animation
 
 
-def build_animation(robot: Robot, trajectory: Trajectory, *, fps: float = 30, force_scale: float = 0.01) -> Animation:
+def build_animation(
+    robot: Robot, trajectory: Trajectory, *, fps: float = 30, force_scale: float | None = None
+) -> Animation:
     """Build the meshcat animation of a run: robot geometry and force arrows, one keyframe per frame.
 
     Frame ``i`` shows the sample at or just before ``t[0] + i / fps`` (see :func:`frame_samples`), played
@@ -168,7 +210,9 @@ def build_animation(robot: Robot, trajectory: Trajectory, *, fps: float = 30, fo
         robot: The robot of the run (its ``nq`` must match ``trajectory.q``).
         trajectory: The run's log.
         fps: Frames per second of the animation.
-        force_scale: Arrow length per unit force [m/N].
+        force_scale: Arrow length per unit force [m/N]; ``None`` picks one for the scene's size
+            (:func:`~defic_arm.viz.framing.auto_force_scale`). Arrows stop growing at
+            :data:`~defic_arm.viz.framing.ARROW_CAP` times the reference force's arrow.
 
     Returns:
         The animation, to pass to ``Visualizer.set_animation``.

@@ -22,7 +22,23 @@ from defic_arm.errors import DeficArmError
 from defic_arm.robot import Robot
 from defic_arm.trajectory import Trajectory
 from defic_arm.viz.animation import _frames
-from defic_arm.viz.scene import _draw
+from defic_arm.viz.export import legend, scale_in_words
+from defic_arm.viz.scene import (
+    DESIRED_COLOR,
+    DESIRED_PATH_COLOR,
+    MEASURED_COLOR,
+    SURFACE_COLOR,
+    TOOL_PATH_COLOR,
+    _draw,
+)
+
+_COLOR_NAMES = {
+    MEASURED_COLOR: "red",
+    DESIRED_COLOR: "green",
+    TOOL_PATH_COLOR: "orange",
+    DESIRED_PATH_COLOR: "blue",
+    SURFACE_COLOR: "sand",
+}
 
 #: Seconds to wait for a new server to say where it listens.
 SERVER_START_TIMEOUT = 20.0
@@ -90,12 +106,13 @@ def show(
     *,
     open_browser: bool = False,
     fps: float = 30,
-    force_scale: float = 0.01,
+    force_scale: float | None = None,
     host: str = "127.0.0.1",
 ) -> meshcat.Visualizer:
     """Replay a run in the live meshcat viewer; return the visualizer.
 
-    Draws the scene, sets the animation and prints the viewer's URL. In a notebook,
+    Draws the scene, sets the animation and prints the viewer's URL and what its colours mean (the live
+    viewer is meshcat's own page: it has no legend of its own). In a notebook,
     :func:`defic_arm.viz.notebook.inline` shows a self-contained view that needs no server at all; this one
     needs the kernel alive.
 
@@ -104,7 +121,7 @@ def show(
         trajectory: The run's log.
         open_browser: Also open the URL in the system's web browser.
         fps: Frames per second of the animation.
-        force_scale: Arrow length per unit force [m/N].
+        force_scale: Arrow length per unit force [m/N]; ``None`` picks one for the scene's size.
         host: The address the server listens on (the loopback interface by default: only this machine sees it).
 
     Raises:
@@ -119,8 +136,11 @@ def show(
     except (RuntimeError, OSError, zmq.ZMQError) as err:
         raise DeficArmError(f"cannot reach the meshcat server at {server.zmq_url}: {err}") from err
     vis.delete()  # a reused server: start from an empty scene
-    _draw(vis, robot, trajectory, frames, play=True)
+    key = _draw(vis, robot, trajectory, frames, play=True)
     print(f"meshcat viewer of {robot.model.name!r}: {server.web_url}")
+    entries = legend(robot, trajectory, key, fps).entries
+    print("  " + "; ".join(f"{_COLOR_NAMES.get(e.color, hex(e.color))}: {e.text}" for e in entries))
+    print("  " + scale_in_words(key.force_scale, key.capped_force) + "; play / pause: Open Controls > Animations")
     if open_browser:
         vis.open()
     return vis

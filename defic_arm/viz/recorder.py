@@ -32,6 +32,8 @@ class SceneRecorder:
     def __init__(self) -> None:
         self.tree = SceneTree()
         self.title = "MeshCat"
+        #: HTML put after the viewer, with the page's ``viewer`` in scope (:mod:`defic_arm.viz.overlay`).
+        self.overlay = ""
 
     def send(self, command: Any) -> None:
         """File one meshcat command (``SetObject``, ``SetTransform``, ..., or Pinocchio's mesh objects)."""
@@ -59,8 +61,15 @@ class SceneRecorder:
             raise DeficArmError(f"meshcat command {kind!r} cannot be saved in a static page")
 
     def commands(self) -> list[bytes]:
-        """Return the msgpack-packed commands that rebuild the scene, in the order the page replays them."""
+        """Return the msgpack-packed commands that rebuild the scene, in the order the page replays them.
+
+        Node by node, parents first, as meshcat's server replays its tree; the animations come last, once every
+        node they move exists with its properties. (meshcat's server sends an animation where it sits in the
+        tree, before the nodes below it: three.js's mixer then takes the properties set after it for values of
+        its own, and skips them when the animation comes back to those values, such as the end of a run.)
+        """
         packed: list[bytes] = []
+        animations: list[bytes] = []
         for node in walk(self.tree):
             if node.object is not None:
                 packed.append(node.object)
@@ -68,14 +77,16 @@ class SceneRecorder:
             if node.transform is not None:
                 packed.append(node.transform)
             if node.animation is not None:
-                packed.append(node.animation)
-        return packed
+                animations.append(node.animation)
+        return packed + animations
 
     def get_scene(self) -> str:
         """Return the scene as one self-contained HTML page (what ``Visualizer.static_html()`` returns)."""
         viewer_js = importlib.resources.files("meshcat").joinpath("viewer/dist/main.min.js").read_text("utf-8")
         encoded = [base64.b64encode(c).decode("ascii") for c in self.commands()]
-        return _PAGE.format(title=html.escape(self.title), viewer_js=viewer_js, commands=json.dumps(encoded))
+        return _PAGE.format(
+            title=html.escape(self.title), viewer_js=viewer_js, commands=json.dumps(encoded), overlay=self.overlay
+        )
 
     def __repr__(self) -> str:
         return "<SceneRecorder (no server)>"
@@ -91,6 +102,7 @@ _PAGE = """<!DOCTYPE html>
 <style>
 body {{ margin: 0; }}
 #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+body {{ overflow: hidden; }}
 </style>
 </head>
 <body>
@@ -111,6 +123,7 @@ var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
   }}
 }})();
 </script>
+{overlay}
 </body>
 </html>
 """

@@ -3,7 +3,8 @@
 meshcat 0.3's own server (``meshcat.servers.zmqserver``) serves its web page on every interface
 (``0.0.0.0`` and ``[::]``), so that any host that can reach the machine watches the scene, and it outlives a
 parent that is killed. This entry point runs the same bridge with its web server bound to ``--host`` only
-(the loopback interface by default) and polls its parent: when the parent is gone, however it ended
+(the loopback interface by default), sends a browser that connects the animations after the nodes they move,
+and polls its parent: when the parent is gone, however it ended
 (SIGKILL, a closed terminal), the server exits and frees its ports. Started by
 :func:`defic_arm.viz.live.start_server`; it prints ``zmq_url=...`` and ``web_url=...`` as meshcat's does.
 """
@@ -15,6 +16,7 @@ import os
 from typing import Any
 
 import tornado.ioloop
+from meshcat.servers.tree import walk
 from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
 #: How often the server checks that its parent is alive [ms].
@@ -22,7 +24,26 @@ PARENT_POLL_MS = 500
 
 
 class BoundBridge(ZMQWebSocketBridge):
-    """meshcat's bridge with its web server bound to ``host`` alone."""
+    """meshcat's bridge with its web server bound to ``host`` alone, and the animations sent last.
+
+    A browser that connects is sent the scene node by node, as meshcat does, but the animations after every
+    node (see :meth:`defic_arm.viz.recorder.SceneRecorder.commands` for why).
+    """
+
+    def send_scene(self, websocket: Any) -> None:
+        """Send the whole scene to a browser that has just connected, the animations last."""
+        animations = []
+        for node in walk(self.tree):
+            if node.object is not None:
+                websocket.write_message(node.object, binary=True)
+            for p in node.properties:
+                websocket.write_message(p, binary=True)
+            if node.transform is not None:
+                websocket.write_message(node.transform, binary=True)
+            if node.animation is not None:
+                animations.append(node.animation)
+        for animation in animations:
+            websocket.write_message(animation, binary=True)
 
     def make_app(self) -> Any:
         """Meshcat's tornado application, whose ``listen`` binds to ``self.host``."""
