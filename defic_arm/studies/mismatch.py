@@ -20,9 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from defic_arm.analysis import summarize
-from defic_arm.errors import SimulationDivergedError
-from defic_arm.experiment import build
+from defic_arm.errors import DeficArmError
 from defic_arm.scenario import load_scenario
 
 #: Each mismatch as changes to the scenario, by section (:meth:`defic_arm.scenario.Scenario.replace`).
@@ -64,21 +62,41 @@ SETTINGS: dict[str, dict[str, dict[str, Any]]] = {
 }
 
 
-def ki_sweep(mismatch: str, gains: list[float], duration: float = 2.0, setting: str = "paper") -> list[SweepPoint]:
-    """Run the Panda on its wall under one mismatch for each ``K_I``, in one of :data:`SETTINGS`."""
-    points = []
+def ki_sweep(
+    mismatch: str,
+    gains: list[float],
+    duration: float = 2.0,
+    setting: str = "paper",
+    *,
+    workers: int | None = None,
+    backend: Any = None,
+) -> list[SweepPoint]:
+    """Run the Panda on its wall under one mismatch for each ``K_I``, in one of :data:`SETTINGS`.
+
+    The runs are one sweep over ``controller.K_I`` (:func:`defic_arm.sweep.sweep`): ``workers`` and ``backend``
+    say where (default: one process a core, at most one a gain).
+    """
+    from defic_arm.sweep import sweep, table_rows
+
     changes: dict[str, dict[str, Any]] = {"simulation": {"duration": duration}}
     for section, values in (*SETTINGS[setting].items(), *MISMATCHES[mismatch].items()):
         changes.setdefault(section, {}).update(values)
     base = load_scenario("panda_wall").replace(**changes)
-    for K_I in gains:
-        experiment = build(base.replace(controller={"K_I": float(K_I)}), controller="defic_ad")
-        try:
-            traj, diverged = experiment.run(), False
-        except SimulationDivergedError as err:
-            traj, diverged = err.trajectory, True
-        s = summarize(traj)
+    table = sweep(
+        base, {"controller.K_I": [float(K) for K in gains]}, controller="defic_ad", workers=workers, backend=backend
+    )
+    points = []
+    for row in table_rows(table):
+        if row["outcome_class"] == "error":
+            raise DeficArmError(f"the run at K_I={row['controller.K_I']:g} failed: {row['message']}")
         points.append(
-            SweepPoint(mismatch, float(K_I), s.final_force_error, s.settling_time, s.contact_losses, diverged)
+            SweepPoint(
+                mismatch,
+                float(row["controller.K_I"]),
+                row["final_force_error"],
+                row["settling_time"],
+                row["contact_losses"],
+                row["outcome"] == "diverged",
+            )
         )
     return points

@@ -16,11 +16,15 @@ noise that the loop amplifies beyond the band, or a transient too slow to settle
 With a noisy sensor the limit is therefore operational: the highest gain at which the force stays in the band,
 which falls as the noise grows although the linear stability limit does not move.
 
-The search (:func:`highest_stable_gain`). Both ends of the bracket are run first (the low end must be stable,
-the high end unstable), then ``steps`` bisections at the geometric mean of the current bracket: the limit is
-known to within a factor ``(hi / lo) ** (1 / 2**steps)``. Everything is seeded and deterministic; the reported
-limit is the highest gain found stable. (Stability need not be monotone in the gain; bisection finds one
-crossing.)
+The search (:func:`highest_stable_gain`, :func:`highest_stable_gains`). Both ends of the bracket are run first
+(the low end must be stable, the high end unstable), then ``steps`` bisections at the geometric mean of the
+current bracket: the limit is known to within a factor ``(hi / lo) ** (1 / 2**steps)``. Everything is seeded
+and deterministic; the reported limit is the highest gain found stable. (Stability need not be monotone in the
+gain; bisection finds one crossing.) The runs are a sweep's (:mod:`defic_arm.sweep`): the study's scenario
+(:func:`study_scenario`) with the sensor's values and the gain as parameters, judged in the worker by
+:meth:`StabilityCriterion.judge`. :func:`highest_stable_gains` bisects for many sensors in lockstep, each
+step one sweep over every sensor's next gain, so that the steps of all the sensors run in parallel.
+:mod:`~defic_arm.studies.sensor_map` draws the same limit as a map over a sensor value and the gain.
 
 The theory (:func:`theory`). The loop's characteristic equation is
 ``m s^2 (s + K_I) + Z(s) (s + K_I H(s)) = 0``, with ``Z = k + c s`` the wall and ``H`` the sensor; with an
@@ -53,18 +57,20 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from typing import Any
 
 import numpy as np
 from scipy.optimize import brentq
 
-from defic_arm.errors import ConfigError, SimulationDivergedError
+from defic_arm.errors import ConfigError, DeficArmError
 from defic_arm.experiment import Experiment, build
 from defic_arm.paper import rail_scenario
+from defic_arm.scenario import Scenario
 from defic_arm.sensor import SensorSpec
-from defic_arm.simulator import Simulator
 from defic_arm.studies import rail_model
 from defic_arm.studies.rail_model import RailLoop, rail_loop, sensor_steps
+from defic_arm.trajectory import Trajectory
 from defic_arm.validation import positive
 
 #: Peak of the force error in the window, in standard deviations of the linear loop's noise response, that
@@ -95,6 +101,31 @@ class StabilityCriterion:
         positive("criterion max_speed", self.max_speed)
         if self.window >= self.duration:
             raise ConfigError(f"criterion window={self.window} s must be shorter than duration={self.duration} s")
+
+    def judge(self, experiment: Experiment, trajectory: Trajectory) -> dict[str, Any]:
+        """A sweep's measure: whether the run met the criterion (module docstring), as table columns.
+
+        Returns ``stable`` (bool), ``max_error`` (largest ``|f_ext - f_des|`` in the window [N], ``inf`` if the run
+        diverged), ``diverged_at`` ([s] or ``None``) and ``verdict`` (``"stable"``, ``"unstable"`` or
+        ``"diverged"``).
+        """
+        if "diverged_at" in trajectory.meta:
+            return {
+                "stable": False,
+                "max_error": math.inf,
+                "diverged_at": float(trajectory.meta["diverged_at"]),
+                "verdict": "diverged",
+            }
+        f_des = rail_loop(experiment).f_des
+        last = trajectory.t >= trajectory.t[-1] - self.window
+        max_error = float(np.abs(trajectory.f_ext[last, 0] - f_des).max())
+        stable = max_error <= self.band * abs(f_des)
+        return {
+            "stable": stable,
+            "max_error": max_error,
+            "diverged_at": None,
+            "verdict": "stable" if stable else "unstable",
+        }
 
 
 @dataclass(frozen=True)
@@ -166,30 +197,65 @@ class StabilityLimit:
         return self.K_I / self.theory.sampled
 
 
+def study_scenario(criterion: StabilityCriterion = StabilityCriterion()) -> Scenario:
+    """The rail pressing from zero gap with DEFIC, its runs ``criterion.duration`` long (module docstring)."""
+    return rail_scenario().replace(
+        surface={"gap": 0.0},
+        controller={"name": "defic"},
+        simulation={"duration": criterion.duration, "max_speed": criterion.max_speed},
+    )
+
+
 def _experiment(K_I: float) -> Experiment:
     """The rail, pressing from zero gap, with DEFIC of gain ``K_I`` and an ideal sensor."""
     return build(rail_scenario().replace(surface={"gap": 0.0}, controller={"K_I": float(K_I)}), controller="defic")
 
 
+def sensor_values(sensor: SensorSpec) -> dict[str, Any]:
+    """The sensor's values that differ from the ideal sensor's, as sweep parameters ``{"sensor.KEY": value}``.
+
+    The seed is left out: it is a sweep's own column.
+    """
+    ideal = SensorSpec()
+    return {
+        f"sensor.{f.name}": getattr(sensor, f.name)
+        for f in fields(SensorSpec)
+        if f.name != "seed" and getattr(sensor, f.name) != getattr(ideal, f.name)
+    }
+
+
+def _verdicts(pairs: list[tuple[SensorSpec, float]], criterion: StabilityCriterion, backend: Any) -> list[Verdict]:
+    """One verdict for each ``(sensor, K_I)``: a sweep over them (one per noise seed), judged by ``criterion``."""
+    from defic_arm.sweep import sweep, table_rows
+
+    out: dict[tuple[str, int, float], Verdict] = {}
+    wanted = [(repr(sensor_values(s)), s.seed, float(K)) for s, K in pairs]
+    for seed in sorted({s.seed for s, _ in pairs}):
+        points: dict[tuple[str, int, float], dict[str, Any]] = {}
+        for want, (sensor, _) in zip(wanted, pairs, strict=True):
+            if want[1] == seed:
+                points[want] = sensor_values(sensor) | {"controller.K_I": want[2]}
+        table = sweep(
+            study_scenario(criterion),
+            points=list(points.values()),
+            seeds=[seed],
+            measure=criterion.judge,
+            backend=backend,
+        )
+        for point, row in zip(points, table_rows(table), strict=True):
+            if row["outcome_class"] == "error":
+                raise DeficArmError(f"the rail's run at K_I={point[2]:g} failed: {row['message']}")
+            out[point] = Verdict(
+                K_I=point[2], stable=row["stable"], max_error=row["max_error"], diverged_at=row["diverged_at"]
+            )
+    return [out[want] for want in wanted]
+
+
 def run_verdict(sensor: SensorSpec, K_I: float, criterion: StabilityCriterion = StabilityCriterion()) -> Verdict:
-    """Run the rail once with this sensor and gain, and judge it by ``criterion``."""
-    ex = _experiment(K_I)
-    sim = Simulator(
-        ex.plant,
-        ex.controller,
-        ex.simulator.contact,
-        physics_dt=ex.simulator.physics_dt,
-        sensor=sensor,
-        max_speed=criterion.max_speed,
-    )
-    try:
-        traj = sim.run(criterion.duration, ex.q0, meta={"study": "sensor_stability"})
-    except SimulationDivergedError as err:
-        return Verdict(K_I=K_I, stable=False, max_error=math.inf, diverged_at=err.time)
-    f_des = rail_loop(ex).f_des
-    last = traj.t >= traj.t[-1] - criterion.window
-    max_error = float(np.abs(traj.f_ext[last, 0] - f_des).max())
-    return Verdict(K_I=K_I, stable=max_error <= criterion.band * abs(f_des), max_error=max_error)
+    """Run the rail once with this sensor and gain, in this process, and judge it by ``criterion``."""
+    from defic_arm.sweep.backend import SerialBackend
+
+    return _verdicts([(sensor, float(K_I))], criterion, SerialBackend())[0]
 
 
 def highest_stable_gain(
@@ -198,37 +264,75 @@ def highest_stable_gain(
     bracket: tuple[float, float] = (20.0, 4000.0),
     steps: int = 8,
     criterion: StabilityCriterion = StabilityCriterion(),
+    workers: int | None = 0,
 ) -> StabilityLimit:
     """The highest ``K_I`` that meets ``criterion`` with this sensor, by geometric bisection over ``bracket``.
+
+    ``workers``: where the runs go (:func:`defic_arm.sweep.sweep`'s; default ``0``, this process: a bisection
+    runs one gain at a time).
 
     Raises:
         ConfigError: A bad bracket, or one whose low end is not stable or whose high end is not unstable.
     """
+    return highest_stable_gains([sensor], bracket=bracket, steps=steps, criterion=criterion, workers=workers)[0]
+
+
+def highest_stable_gains(
+    sensors: list[SensorSpec],
+    *,
+    bracket: tuple[float, float] = (20.0, 4000.0),
+    steps: int = 8,
+    criterion: StabilityCriterion = StabilityCriterion(),
+    workers: int | None = None,
+    scheduler: Any = None,
+    backend: Any = None,
+) -> list[StabilityLimit]:
+    """:func:`highest_stable_gain` for each sensor, the bisections in lockstep (module docstring).
+
+    ``workers``, ``scheduler``, ``backend``: where the runs go, as for :func:`defic_arm.sweep.sweep` (default:
+    one process a core).
+
+    Raises:
+        ConfigError: A bad bracket, or one whose low end is not stable or whose high end is not unstable for
+            some sensor.
+    """
+    from defic_arm.sweep.backend import open_backend
+
     lo, hi = positive("bracket low", bracket[0]), positive("bracket high", bracket[1])
     if not lo < hi:
         raise ConfigError(f"the bracket must be (low, high) with low < high, got {bracket!r}")
     if steps < 0:
         raise ConfigError(f"steps must be >= 0, got {steps!r}")
-    runs = [run_verdict(sensor, lo, criterion), run_verdict(sensor, hi, criterion)]
-    if not runs[0].stable:
-        raise ConfigError(f"K_I={lo:g}, the bracket's low end, is already unstable ({runs[0]}): lower it")
-    if runs[1].stable:
-        raise ConfigError(f"K_I={hi:g}, the bracket's high end, is still stable ({runs[1]}): raise it")
-    for _ in range(steps):
-        mid = math.sqrt(lo * hi)
-        verdict = run_verdict(sensor, mid, criterion)
-        runs.append(verdict)
-        lo, hi = (mid, hi) if verdict.stable else (lo, mid)
-    return StabilityLimit(
-        sensor=sensor,
-        K_I=lo,
-        K_I_unstable=hi,
-        bracket=(float(bracket[0]), float(bracket[1])),
-        steps=steps,
-        criterion=criterion,
-        theory=theory(sensor, criterion),
-        runs=tuple(runs),
-    )
+    sensors = list(sensors)
+    with open_backend(workers, scheduler, backend, runs=2 * len(sensors)) as where:
+        ends = _verdicts([(s, lo) for s in sensors] + [(s, hi) for s in sensors], criterion, where)
+        runs = [[ends[i], ends[len(sensors) + i]] for i in range(len(sensors))]
+        for low, high in runs:
+            if not low.stable:
+                raise ConfigError(f"K_I={lo:g}, the bracket's low end, is already unstable ({low}): lower it")
+            if high.stable:
+                raise ConfigError(f"K_I={hi:g}, the bracket's high end, is still stable ({high}): raise it")
+        brackets = [(lo, hi)] * len(sensors)
+        for _ in range(steps):
+            mids = [math.sqrt(a * b) for a, b in brackets]
+            verdicts = _verdicts(list(zip(sensors, mids, strict=True)), criterion, where)
+            for i, (verdict, mid) in enumerate(zip(verdicts, mids, strict=True)):
+                runs[i].append(verdict)
+                a, b = brackets[i]
+                brackets[i] = (mid, b) if verdict.stable else (a, mid)
+    return [
+        StabilityLimit(
+            sensor=sensor,
+            K_I=a,
+            K_I_unstable=b,
+            bracket=(float(bracket[0]), float(bracket[1])),
+            steps=steps,
+            criterion=criterion,
+            theory=theory(sensor, criterion),
+            runs=tuple(r),
+        )
+        for sensor, (a, b), r in zip(sensors, brackets, runs, strict=True)
+    ]
 
 
 # ---------------------------------------------------------------------------------------------- linear theory
@@ -343,12 +447,15 @@ __all__ = [
     "Verdict",
     "continuous_limit",
     "highest_stable_gain",
+    "highest_stable_gains",
     "linear_step_response",
     "noise_force_std",
     "pure_delay_limit",
     "run_verdict",
     "sampled_limit",
+    "sensor_values",
     "spectral_radius",
+    "study_scenario",
     "theory",
     "total_delay",
 ]
