@@ -5,12 +5,12 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= out/demo
 
-.PHONY: demo test test-fast bench lint browser clean
+.PHONY: demo test test-fast bench lint docs browser clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml CMakeLists.txt $(wildcard cpp/*.cpp cpp/*.hpp cpp/*.in)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[test,dev]"
+	$(BIN)/python -m pip install --quiet -e ".[test,dev,docs]"
 	touch $(STAMP)
 
 ## the main job: the paper's Fig. 5 and Fig. 6, and the Panda pushing on a wall (plots + meshcat HTML)
@@ -32,6 +32,10 @@ lint: $(STAMP)
 	$(BIN)/ruff check defic_arm tests
 	$(BIN)/ruff format --check defic_arm tests
 	$(BIN)/mypy defic_arm
+
+## the reference documentation (Sphinx, offline, warnings as errors): docs/_build/html/index.html
+docs: $(STAMP)
+	$(BIN)/python -m sphinx -W --keep-going -q -b html docs docs/_build/html
 
 ## Debian's chromium for the browser test (installed only if missing, and only where apt-get may run)
 browser:

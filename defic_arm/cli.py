@@ -85,12 +85,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a setting")
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no Table I comparison, no list of files")
     p.set_defaults(func=_paper)
 
     p = sub.add_parser("demo", help="the main job: the paper's figures, a Panda pushing on a wall and polishing")
     p.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress bars, no list of files, no headline numbers")
     p.set_defaults(func=_demo)
 
     p = sub.add_parser("bench", help="cost of one closed-loop tick on the Panda beside the Pinocchio calls it makes")
@@ -98,6 +98,35 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=_positive_int, default=5, help="repeats; medians are reported (default 5)")
     p.add_argument("--json", action="store_true", help="print the report as JSON instead of a table")
     p.set_defaults(func=_bench)
+
+    p = sub.add_parser("sweep", help="run a scenario over grids or samples of its values: one table of results")
+    p.add_argument("scenario", help=f"a scenario (a TOML file, or a shipped one: {shipped}), or a sweep file")
+    p.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUES",
+        help="a parameter: start:stop:num[:log] or v1,v2",
+    )
+    p.add_argument("--controller", help=f"law to run instead of the scenario's: {laws}")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="fixed for every run")
+    p.add_argument("--seeds", type=_positive_int, help="sensor seeds per parameter set (default: the scenario's one)")
+    p.add_argument("--out", required=True, help="the sweep's folder (started again, it runs only what is missing)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="local worker processes (default: one a core; 0: this process)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler (tcp://host:8786): run on its cluster")
+    p.add_argument("--trajectories", action="store_true", help="also save each run's trajectory (runs/RUN_ID.npz)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    p.set_defaults(func=_sweep)
+
+    p = sub.add_parser("plot-sweep", help="draw a sweep's table: a stability map, a metric against a parameter")
+    p.add_argument("folder", help="a sweep's folder (--out of defic-arm sweep)")
+    p.add_argument("--x", help="parameter on the x axis (default: the sweep's first)")
+    p.add_argument("--y", help="parameter on the map's y axis (default: the sweep's second)")
+    p.add_argument("--metric", help="metric drawn as contours and curves (default: settling_time)")
+    p.add_argument("--by", help="one curve per value of this parameter (default: --y)")
+    p.add_argument("--format", action="append", choices=FIGURE_FORMATS, help="figure format(s) (default png)")
+    p.set_defaults(func=_plot_sweep)
 
     p = sub.add_parser("view", help="write the meshcat page (self-contained HTML) of a saved trajectory")
     p.add_argument("trajectory", help="a .npz trajectory written by simulate (run.npz), paper or demo")
@@ -178,11 +207,14 @@ def _paper(args: argparse.Namespace) -> int:
 def _demo(args: argparse.Namespace) -> int:
     from defic_arm.run import demo
 
-    files = demo(args.out, progress=not args.quiet)
+    headlines: list[str] = []
+    files = demo(args.out, progress=not args.quiet, echo=headlines.append)
     if not args.quiet:
         print(f"demo written to {Path(args.out).resolve()}:")
         for f in files:
             print(f"  {f}")
+        for text in headlines:  # what ran, in numbers: the last thing on the screen
+            print(f"\n{text}")
     return 0
 
 
@@ -191,6 +223,37 @@ def _bench(args: argparse.Namespace) -> int:
 
     report = run_benchmark(ticks=args.ticks, repeats=args.repeats)
     print(json.dumps(report.to_dict(), indent=2) if args.json else report.table())
+    return 0
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from defic_arm.sweep import SweepIncompleteError, describe, run_sweep
+    from defic_arm.sweep.spec import spec_from_command_line
+
+    spec = spec_from_command_line(
+        args.scenario,
+        grids=args.grid,
+        overrides=args.set,
+        seeds=args.seeds,
+        controller=args.controller,
+        trajectories=args.trajectories,
+    )
+    try:
+        table = run_sweep(spec, out=args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
+    except SweepIncompleteError as err:
+        print(f"defic-arm: {err}", file=sys.stderr)
+        return 1
+    if not args.quiet:
+        print(describe(table))
+        print(f"wrote {Path(args.out) / 'results.parquet'} and results.csv beside it")
+    return 0
+
+
+def _plot_sweep(args: argparse.Namespace) -> int:
+    from defic_arm.viz.maps import plot_sweep
+
+    files = plot_sweep(args.folder, x=args.x, y=args.y, metric=args.metric, by=args.by, formats=args.format or ["png"])
+    print(f"wrote {', '.join(str(p) for p in files)}")
     return 0
 
 

@@ -162,6 +162,7 @@ def build(scenario: Scenario, *, controller: str | None = None) -> Experiment:
         disturbance=disturbance,
         joint_stops=sim.joint_stops,
         max_speed=sim.max_speed,
+        engine=sim.engine,
     )
     cost = estimate_cost(simulator, sim.duration, law)
     _check_cost(cost, sim.max_steps, sim.max_log_mb)

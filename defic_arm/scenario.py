@@ -429,8 +429,10 @@ class SimulationSection:
     max_speed: float = 1e3
     max_steps: float = 2e7
     max_log_mb: float = 2048.0
+    engine: str = "auto"  # "auto" | "python" | "compiled": the loop's implementation (defic_arm.native)
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "engine", choice("simulation.engine", self.engine, ("auto", "python", "compiled")))
         object.__setattr__(self, "duration", positive("simulation.duration", self.duration))
         object.__setattr__(self, "control_dt", positive("simulation.control_dt", self.control_dt))
         if not (isinstance(self.physics_dt, str) and self.physics_dt == "auto"):

@@ -28,10 +28,11 @@ from defic_arm.contact import CompliantContact
 from defic_arm.controllers.base import Controller
 from defic_arm.errors import ConfigError, SimulationDivergedError, SimulationInterruptedError
 from defic_arm.limits import JointLimits, JointStops
+from defic_arm.native import engine as native_engine
 from defic_arm.robot import WORLD_ALIGNED, Robot
 from defic_arm.sensor import ForceSensor, SensorSpec
 from defic_arm.trajectory import ARRAY_NAMES, Trajectory
-from defic_arm.validation import broadcast_vector, finite_vector, positive
+from defic_arm.validation import broadcast_vector, choice, finite_vector, positive
 
 TimeFunction = Callable[[float], np.ndarray]
 
@@ -89,6 +90,8 @@ class Simulator:
         joint_stops: Whether the plant has stops at the URDF position limits (:mod:`defic_arm.limits`).
         max_speed: A bound on the joint velocity's norm ``|qd|`` [rad/s or m/s]; above it the run counts as
             diverged.
+        engine: ``"auto"`` (the compiled loop of :mod:`defic_arm.native` when it is built and the run is made of
+            shipped pieces, else this module's), ``"python"`` or ``"compiled"``; both give the same trajectory.
 
     The torque limit is the controller's own (:class:`~defic_arm.controllers.base.Controller`'s
     ``torque_limit``), fixed when it was built.
@@ -108,6 +111,7 @@ class Simulator:
         disturbance: Disturbance | None = None,
         joint_stops: bool = True,
         max_speed: float = 1e3,
+        engine: str = "auto",
     ) -> None:
         if controller.robot is plant:
             raise ConfigError("the controller must use its own nominal model: pass plant.copy() to the controller")
@@ -134,6 +138,7 @@ class Simulator:
         self.joint_stops = bool(joint_stops)
         self._stops: JointStops | None = None
         self.max_speed = positive("max_speed", max_speed)
+        self.engine = choice("simulation.engine", engine, native_engine.ENGINES)
         self.contact_damping = 0.0
         self.apparent_mass = float("nan")
 
@@ -213,6 +218,8 @@ class Simulator:
         self.sensor.reset()
         live_states = ctrl.state_views()
         log = _Log(n_steps, plant.nq, plant.nv, tuple(live_states))
+        if self.engine != "python" and native_engine.choose(self):  # the same loop, compiled (defic_arm.native)
+            return native_engine.run(self, log, q, v, n_steps, meta=meta, progress=progress)
         states = tuple(live_states.values())  # live views: their values before each tick are logged
         rows, taus, split = log.rows, log.tau, log.split
         f_des, reference = ctrl.f_des, ctrl.reference_position  # what the law aimed at, read after its tick

@@ -43,7 +43,9 @@ def test_the_installed_wheel_runs_a_shipped_scenario_from_another_folder(wheel: 
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     env = dict(os.environ, PYTHONPATH=str(target))
+    # the source tree's editable install puts an import hook before sys.path: drop it, so that the wheel is seen
     code = (
+        "import sys; sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()];"
         "import defic_arm, defic_arm.scenario as s; print(defic_arm.__file__); print(s.scenario_dir());"
         "from defic_arm.cli import main; raise SystemExit(main(['simulate', 'rail_1dof', '--set', "
         "'simulation.duration=2.5', '--out', 'run', '--quiet']))"
