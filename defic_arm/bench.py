@@ -50,8 +50,9 @@ SCALING_ROBOTS = (
     ("talos", "talos"),
 )
 
-#: The gains of the batched runs (K_I), one run each.
-BATCH_GAINS = (20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0)
+#: The gains of the batched runs (K_I), one run each: 16 runs of the shipped panda_wall as shipped (2 s), long
+#: enough (about 0.5 s on one thread) that the machine's noise does not set the ratio of 1 to 2 threads.
+BATCH_GAINS = tuple(20.0 + 5.0 * k for k in range(16))
 
 
 @dataclass(frozen=True)
@@ -367,12 +368,11 @@ def _scaling(ticks: int, repeats: int) -> tuple[list[dict[str, Any]], dict[str, 
 def _batch(repeats: int) -> dict[str, Any]:
     from defic_arm.native.batch import run_batch
 
-    seconds = 1.0
-    ex = build(Scenario.from_file(shipped_scenario("panda_wall"), [f"simulation.duration={seconds}"]))
+    ex = build(Scenario.from_file(shipped_scenario("panda_wall")))
     gains = [{"K_I": k} for k in BATCH_GAINS]
-    out: dict[str, Any] = {"runs": len(gains), "seconds": seconds}
+    out: dict[str, Any] = {"runs": len(gains), "seconds": ex.duration}
     for threads in (1, 2):
-        rates = [run_batch(ex, gains, threads=threads, pause=0.3) for _ in range(max(1, repeats // 2))]
+        rates = [run_batch(ex, gains, threads=threads, pause=0.3) for _ in range(max(3, repeats))]
         out[f"steps_per_second_{threads}"] = statistics.median(r.steps_per_second for r in rates)
         out["physics_steps"] = rates[0].physics_steps
     out["speedup_2"] = out["steps_per_second_2"] / out["steps_per_second_1"]
