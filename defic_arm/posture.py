@@ -19,6 +19,7 @@ The rules, in order:
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +39,12 @@ _SEED = 20240601
 
 #: Candidates keep this fraction of each joint's range away from its limits.
 LIMIT_MARGIN = 0.15
+
+#: Postures already chosen, by everything that determines them (:func:`_key`): a sweep builds the same robot
+#: hundreds of times and the search is most of a build's cost (12 of 15 ms on the Panda). At most
+#: :data:`_FOUND_MAX` are kept, the oldest dropped first.
+_FOUND: dict[bytes, Posture] = {}
+_FOUND_MAX = 64
 
 
 @dataclass(frozen=True)
@@ -99,16 +106,43 @@ def _holds(robot: Robot, q: np.ndarray, direction: np.ndarray, force: float) -> 
     return bool(np.all(np.abs(tau) <= TORQUE_MARGIN * robot.effort_limit))
 
 
+def _key(robot: Robot, direction: np.ndarray | None, q: np.ndarray | None, force: float) -> bytes:
+    """A digest of what the rules depend on: the whole model (Pinocchio's binary archive: kinematics, inertias,
+    limits, frames), the contact frame, the reference posture, the asked direction, the given ``q``, the force."""
+    buffer = pin.serialization.StreamBuffer()
+    robot.model.saveToBinary(buffer)
+    h = hashlib.blake2b(bytes(buffer.tobytes()), digest_size=32)
+    h.update(np.int64(robot.frame_id).tobytes())
+    h.update(np.asarray(robot.q_ref, dtype=float).tobytes())
+    for part in (direction, q):
+        h.update(b"none" if part is None else b"value" + np.asarray(part, dtype=float).tobytes())
+    h.update(np.float64(force).tobytes())
+    return h.digest()
+
+
 def choose_posture(
     robot: Robot, direction: np.ndarray | None = None, q: np.ndarray | None = None, force: float = 0.0
 ) -> Posture:
     """Apply the module's rules; ``direction=None`` means the default (a table below) with fallbacks.
 
-    With a pressing ``force`` [N], a searched posture must also hold it (rule 3 of the module docstring).
+    With a pressing ``force`` [N], a searched posture must also hold it (rule 3 of the module docstring). The
+    same robot, direction, ``q`` and force give the same posture, found once per process (:data:`_FOUND`).
 
     Raises:
         ConfigError: The given direction cannot be pushed along from any posture tried.
     """
+    key = _key(robot, direction, q, force)
+    found = _FOUND.get(key)
+    if found is None:
+        found = _choose(robot, direction, q, force)
+        while len(_FOUND) >= _FOUND_MAX:
+            _FOUND.pop(next(iter(_FOUND)))
+        _FOUND[key] = found
+    return Posture(q=found.q.copy(), direction=found.direction.copy(), source=found.source, sigma_min=found.sigma_min)
+
+
+def _choose(robot: Robot, direction: np.ndarray | None, q: np.ndarray | None, force: float) -> Posture:
+    """:func:`choose_posture` without the memory."""
     candidates = _candidates(robot, N_CANDIDATES)
     if q is None:
         push = np.asarray(direction if direction is not None else FALLBACK_DIRECTIONS[0], dtype=float)

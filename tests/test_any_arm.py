@@ -78,6 +78,26 @@ def test_a_singular_reference_posture_is_replaced_by_a_clear_one():
     np.testing.assert_array_equal(choose_posture(robot).q, posture.q)  # seeded: the same every time
 
 
+def test_a_posture_found_once_is_the_search_s_own_and_a_changed_model_is_searched_again(monkeypatch):
+    """The memory of choose_posture gives what the search gives, and is keyed on the model's content."""
+    from defic_arm import posture as module
+
+    robot = Robot.load("finger_edu")
+    searched = module._choose(robot, None, None, 0.0)
+    calls = []
+    monkeypatch.setattr(module, "_choose", lambda *a: calls.append(a) or searched)
+    monkeypatch.setattr(module, "_FOUND", {})
+    first, again = choose_posture(robot), choose_posture(Robot.load("finger_edu"))
+    assert len(calls) == 1  # the same robot loaded again: found in memory
+    np.testing.assert_array_equal(first.q, searched.q)
+    np.testing.assert_array_equal(again.q, searched.q)
+    again.q[:] = 0.0  # a caller's copy: the memory keeps its own
+    np.testing.assert_array_equal(choose_posture(robot).q, searched.q)
+    choose_posture(robot.with_payload(2.0))  # other inertias: searched again
+    choose_posture(robot, force=5.0)  # another force: searched again
+    assert len(calls) == 3
+
+
 def test_a_surface_out_of_reach_is_reported_before_the_run():
     with pytest.raises(ConfigError, match="the surface is out of reach: it lies 2.67 m from the base of 'panda'"):
         build(Scenario.from_dict({"robot": {"name": "panda"}, "surface": {"point": [0, 0, 3.0], "normal": [0, 0, -1]}}))
