@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -149,12 +150,16 @@ def _simulate(args: argparse.Namespace) -> int:
         raise ConfigError("simulate takes a SCENARIO or --robot NAME_OR_URDF (one of the two)")
     scenario = args.scenario
     if args.robot is not None:
+        if args.force is not None and not (math.isfinite(args.force) and args.force > 0):
+            raise ConfigError(f"--force is the push [N] and must be > 0, got {args.force!r}")
         direction = None
         if args.direction is not None:
             try:
                 direction = [float(x) for x in args.direction.split(",")]
             except ValueError as err:
                 raise ConfigError(f"--direction takes x,y,z, got {args.direction!r}") from err
+            if len(direction) != 3:
+                raise ConfigError(f"--direction takes x,y,z (3 numbers), got {args.direction!r}")
         scenario = Scenario.for_robot(
             args.robot,
             frame=args.frame,

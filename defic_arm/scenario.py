@@ -612,6 +612,7 @@ class Scenario:
         posture, direction and physics step). ``robot`` is an example-robot-data name or a URDF path, whose
         ``package://`` meshes are looked up in ``package_dirs`` (then ``ROS_PACKAGE_PATH``).
         """
+        force = positive("for_robot's force", force)
         key = "urdf" if robot.lower().endswith(".urdf") or os.sep in robot else "name"
         ramp = {"kind": "ramp", "start": 0.0, "end": force, "t0": 0.0, "t1": FOR_ROBOT_RAMP}
         raw: dict[str, Any] = {

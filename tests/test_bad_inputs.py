@@ -50,6 +50,23 @@ def test_a_bad_setting_exits_2_naming_it_before_any_work(args, message, tmp_path
     assert not (tmp_path / "out" / "run.npz").exists()  # nothing was simulated
 
 
+#: (arguments after ``simulate --robot panda --quiet --out DIR``, a piece of the message).
+ROBOT_CASES = [
+    (["--force", "-3"], "--force is the push [N] and must be > 0, got -3.0"),
+    (["--force", "nan"], "--force is the push [N] and must be > 0, got nan"),
+    (["--direction", "1,0"], "--direction takes x,y,z (3 numbers), got '1,0'"),
+    (["--frame", "no_such_frame"], "unknown frame 'no_such_frame'"),
+]
+
+
+@pytest.mark.parametrize(("args", "message"), ROBOT_CASES, ids=[" ".join(a) for a, _ in ROBOT_CASES])
+def test_a_bad_flag_of_a_robot_run_exits_2_naming_the_flag(args, message, tmp_path, capsys):
+    assert main(["simulate", "--robot", "panda", "--quiet", "--out", str(tmp_path / "out"), *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err, err
+    assert not (tmp_path / "out" / "run.npz").exists()
+
+
 def _scenario_file(tmp_path: Path, name: str, data: bytes) -> Path:
     path = tmp_path / name
     path.write_bytes(data)
