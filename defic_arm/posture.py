@@ -107,8 +107,11 @@ def _holds(robot: Robot, q: np.ndarray, direction: np.ndarray, force: float) -> 
 
 
 def _key(robot: Robot, direction: np.ndarray | None, q: np.ndarray | None, force: float) -> bytes:
-    """A digest of what the rules depend on: the whole model (Pinocchio's binary archive: kinematics, inertias,
-    limits, frames), the contact frame, the reference posture, the asked direction, the given ``q``, the force."""
+    """A digest of what the rules depend on.
+
+    The whole model (Pinocchio's binary archive: kinematics, inertias, limits, frames), the contact frame, the
+    reference posture, the asked direction, the given ``q`` and the force.
+    """
     buffer = pin.serialization.StreamBuffer()
     robot.model.saveToBinary(buffer)
     h = hashlib.blake2b(bytes(buffer.tobytes()), digest_size=32)
