@@ -16,10 +16,10 @@
   machine's cores during it reported beside it (0.5 is one core, ours, for the baseline and one worker; 1.0 for
   two). The runs take the Python path (``simulation.engine = "python"``; ``--engine default`` leaves the
   scenario's engine).
-- **a 2,000-run rail sweep** (``--rail``): Table I's rail over 40 gains x 50 true masses, 1 s runs, through the
-  command line on 2 workers, once uninterrupted, once killed (SIGKILL to the whole process group) when about
-  half its rows are in, then started again with the same command; the two tables compared row for row (wall
-  time aside), and the journal checked for repeated rows.
+- **a 2,000-run rail sweep** (``--rail``): Table I's rail over 40 gains x 50 true masses, 1 s runs 2 cm from the
+  wall, through the command line on 2 workers, once uninterrupted, once killed (SIGKILL to the whole process
+  group) when about half its rows are in, then started again with the same command; the two tables compared
+  row for row (wall time aside), and the journal checked for repeated rows.
 """
 
 from __future__ import annotations
@@ -41,9 +41,11 @@ import numpy as np
 #: The Panda runs' gains.
 PANDA_GAINS = (20.0, 200.0)
 
-#: The rail sweep's grid: 40 gains x 50 true masses (payload 0 to 4.9 kg on the 5 kg cart), 1 s runs.
+#: The rail sweep's grid: 40 gains x 50 true masses (payload 0 to 4.9 kg on the 5 kg cart), 1 s runs that start
+#: 2 cm from the wall (the impact at 0.2 s: the second after it tells the outcomes apart; from Table I's 0.28 m
+#: every run would still be bouncing at 1 s).
 RAIL_GRID = ("controller.K_I=20:800:40", "robot.payload_mass=0:4.9:50")
-RAIL_SET = ("simulation.duration=1.0",)
+RAIL_SET = ("simulation.duration=1.0", "surface.gap=0.02")
 
 
 #: Before each timing, wait (at most this long [s]) until the machine's cores are idle: others may share them.
