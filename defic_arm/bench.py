@@ -50,7 +50,7 @@ SCALING_ROBOTS = (
     ("talos", "talos"),
 )
 
-#: The gains of the batched runs (K_I), one run each: 16 runs of the shipped panda_wall as shipped (2 s), long
+#: The gains of the batched runs (K_I), one run each. 16 runs of the shipped panda_wall as shipped (2 s) are long
 #: enough (about 0.5 s on one thread) that the machine's noise does not set the ratio of 1 to 2 threads.
 BATCH_GAINS = tuple(20.0 + 5.0 * k for k in range(16))
 
