@@ -262,7 +262,7 @@ def rail_sweep(folder: Path, engine: str | None = "python") -> dict[str, Any]:
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark (module docstring)."""
     parser = argparse.ArgumentParser(prog="python -m defic_arm.sweep.bench", description=__doc__.split("\n")[0])
-    parser.add_argument("--runs", type=int, default=16, help="Panda runs per measurement (default 16)")
+    parser.add_argument("--runs", type=int, default=40, help="Panda runs per measurement (default 40)")
     parser.add_argument("--repeats", type=int, default=2, help="repeats, the best kept (default 2)")
     parser.add_argument("--backend", choices=("local", "dask", "both", "none"), default="both")
     parser.add_argument("--rail", metavar="FOLDER", help="also run the 2,000-run rail sweep in FOLDER")
