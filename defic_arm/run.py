@@ -56,6 +56,15 @@ class RunResult:
     message: str | None = None
 
     @property
+    def loop(self) -> str:
+        """Which implementation of the closed loop ran: ``"compiled"``, or ``"python"`` and why not compiled."""
+        from defic_arm import native
+
+        if self.trajectory.meta.get("loop") == "compiled":
+            return "compiled"
+        return "python" if self.experiment.simulator.engine == "python" else f"python ({native.status()})"
+
+    @property
     def exit_status(self) -> int:
         """The exit status of ``defic-arm simulate`` for this outcome (:data:`defic_arm.outcome.EXIT_STATUS`)."""
         return EXIT_STATUS[self.outcome]
@@ -73,6 +82,7 @@ class RunResult:
             unit = UNITS.get(key, "")
             rows.append((key, f"{value} {unit}".strip()))
         rows.append(("outcome", self.outcome))
+        rows.append(("loop", self.loop))
         if self.experiment.plant.welded_base:
             rows.append(("base", "welded to the world (example-robot-data gives this robot a floating base)"))
         width = max(len(k) for k, _ in rows)
@@ -139,7 +149,12 @@ def run_scenario(
         names += ["run.html"] if html and outcome != "diverged" else []
         remove_stale(folder, list(RUN_FILES), set(names))
         files = [traj.save(folder / "run.npz")]
-        payload = {"run_id": run_id, "scenario": scenario.name, "welded_base": experiment.plant.welded_base}
+        payload = {
+            "run_id": run_id,
+            "scenario": scenario.name,
+            "welded_base": experiment.plant.welded_base,
+            "loop": traj.meta.get("loop"),
+        }
         payload |= record | {"units": UNITS}
         files.append(write_json(folder / "summary.json", payload))
         if csv:

@@ -218,7 +218,9 @@ class Simulator:
         self.sensor.reset()
         live_states = ctrl.state_views()
         log = _Log(n_steps, plant.nq, plant.nv, tuple(live_states))
-        if self.engine != "python" and native_engine.choose(self):  # the same loop, compiled (defic_arm.native)
+        compiled = self.engine != "python" and native_engine.choose(self)
+        meta = dict(meta or {}, loop="compiled" if compiled else "python")  # which implementation ran, in the log
+        if compiled:  # the same loop, compiled (defic_arm.native)
             return native_engine.run(self, log, q, v, n_steps, meta=meta, progress=progress)
         states = tuple(live_states.values())  # live views: their values before each tick are logged
         rows, taus, split = log.rows, log.tau, log.split

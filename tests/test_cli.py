@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from defic_arm import native
 from defic_arm.cli import main
 from defic_arm.trajectory import Trajectory
 
@@ -39,6 +40,8 @@ def test_simulate_writes_the_trajectory_and_the_summary(tmp_path, capsys):
     assert len(traj) == 2501
     assert (tmp_path / "run.csv").is_file() and (tmp_path / "run.png").stat().st_size > 10_000
     assert traj.meta["run_id"] == summary["run_id"]  # one run id in every file of the run
+    # which loop ran, said in the log and the summary: the compiled one wherever it is built
+    assert traj.meta["loop"] == summary["loop"] == ("compiled" if native.available() else "python")
 
 
 def test_a_diverging_run_exits_1_and_keeps_its_files(tmp_path):
