@@ -58,11 +58,15 @@ class RunResult:
     @property
     def loop(self) -> str:
         """Which implementation of the closed loop ran: ``"compiled"``, or ``"python"`` and why not compiled."""
-        from defic_arm import native
+        from defic_arm.native import engine, handover
 
+        sim = self.experiment.simulator
         if self.trajectory.meta.get("loop") == "compiled":
             return "compiled"
-        return "python" if self.experiment.simulator.engine == "python" else f"python ({native.status()})"
+        if sim.engine == "python":
+            return "python (simulation.engine)"
+        why = engine.unsupported(sim) or handover.law_unsupported(sim.controller)
+        return f"python ({why})" if why else "python"
 
     @property
     def exit_status(self) -> int:
