@@ -387,6 +387,31 @@ NB_MODULE(_core, m) {
           },
           "q"_a, "frame"_a, "(J (6, nv) world-aligned, R (3, 3), p (3,)) of a frame")
       .def(
+          "closed_loop_residual",
+          [](Dyn& d, ConstRows q, ConstRows v, ConstRows f_ext, ConstRows f_des, int frame, double dt) {
+            const long n = long(q.shape(0)), nq = d.nq(), nv = d.nv();
+            auto rows = [n](const ConstRows& a, long cols) { return long(a.shape(0)) == n && long(a.shape(1)) == cols; };
+            if (n < 1 || !rows(q, nq) || !rows(v, nv) || !rows(f_ext, 6) || !rows(f_des, 6))
+              throw std::invalid_argument("q (N, nq), v (N, nv), f_ext and f_des (N, 6): wrong shapes");
+            if (frame < 0 || frame >= d.nframes()) throw std::out_of_range("frame index");
+            if (!(dt > 0)) throw std::invalid_argument("dt must be > 0");
+            Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> out(n - 1, nv);
+            Vec r(nv);
+            for (long k = 0; k + 1 < n; ++k) {  // analysis.closed_loop_residual's loop, term by term
+              const Eigen::Map<const Vec> qk(q.data() + k * nq, nq), vk(v.data() + k * nv, nv),
+                  vk1(v.data() + (k + 1) * nv, nv);
+              const Eigen::Map<const Vec6> fe(f_ext.data() + 6 * k), fd(f_des.data() + 6 * k);
+              r.noalias() = d.crba(qk) * ((vk1 - vk) / dt);
+              r.noalias() += d.coriolis(qk, vk) * vk;
+              d.frame_jacobian(qk, frame);
+              r.noalias() -= d.J().transpose() * (fe - fd);
+              out.row(k) = r.transpose();
+            }
+            return out;
+          },
+          "q"_a, "v"_a, "f_ext"_a, "f_des"_a, "frame"_a, "dt"_a,
+          "The residual (N-1, nv) of (17) along a run: defic_arm.analysis.closed_loop_residual, compiled.")
+      .def(
           "crba",
           [](Dyn& d, const Vec& q) {
             if (q.size() != d.nq()) throw std::invalid_argument("q: wrong size");

@@ -326,7 +326,7 @@ def _limit_measures(traj: Trajectory) -> tuple[float | None, int, int, tuple[str
 POSITION_TOLERANCE = 1e-4
 
 
-def closed_loop_residual(robot: Robot, traj: Trajectory) -> np.ndarray:
+def closed_loop_residual(robot: Robot, traj: Trajectory, *, compiled: bool | None = None) -> np.ndarray:
     """Residual (N-1, nv) [N m] of the paper's closed loop (17) along a run, on ``robot``'s dynamics.
 
     .. math::  r_k = M(q_k)\\,\\frac{\\dot q_{k+1} - \\dot q_k}{\\Delta t} + C(q_k, \\dot q_k)\\dot q_k
@@ -335,7 +335,21 @@ def closed_loop_residual(robot: Robot, traj: Trajectory) -> np.ndarray:
     With DEFIC's ``momentum="exact"`` it stays at the level of the discretisation (the control period's
     zero-order hold and this finite difference); with ``momentum="paper"`` it also carries the workless
     torque ``1/2 (C^T - C) qd`` (:func:`workless_torque`). Meaningful for a ``force`` or ``wrench`` target.
+
+    The loop below is the reference; where the compiled module is built (``compiled=None``, or ``True`` to
+    insist) the same loop runs in C++ (``defic_arm.native``, the same Pinocchio calls, to 1e-12), which makes
+    a run's summary as fast as its compiled simulation.
     """
+    if compiled is not False and len(traj) > 1:
+        from defic_arm.native import _loader, handover
+
+        core = _loader.core()
+        if core is None and compiled:
+            raise ConfigError(f"the compiled residual needs the compiled module: python: {_loader.reason()}")
+        if core is not None:
+            rows = [np.ascontiguousarray(a, dtype=float) for a in (traj.q, traj.v, traj.f_ext, traj.f_des)]
+            dyn = core.Dynamics(handover.model_archive(robot.model))
+            return np.asarray(dyn.closed_loop_residual(*rows, robot.frame_id, traj.dt))
     model, data = robot.model, robot.data
     dt = traj.dt
     out = np.zeros((len(traj) - 1, robot.nv))

@@ -92,8 +92,10 @@ def assert_same(compiled: Outcome, python: Outcome, tol: float = TOL) -> float:
 
 
 def _without_engine(meta: dict[str, Any]) -> dict[str, Any]:
-    """The meta with the scenario's ``simulation.engine`` (the one setting the two runs differ in) left out."""
+    """The meta with the scenario's ``simulation.engine`` (the one setting the two runs differ in) and the loop
+    that ran (``loop``: what that setting chose) left out."""
     out = dict(meta)
+    out.pop("loop", None)
     if isinstance(out.get("scenario"), dict):
         scenario = {k: dict(v) if isinstance(v, dict) else v for k, v in out["scenario"].items()}
         if isinstance(scenario.get("simulation"), dict):

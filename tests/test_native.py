@@ -85,6 +85,21 @@ def test_the_model_handed_over_gives_pinocchios_numbers_to_1e_12(core, name, rng
         np.testing.assert_allclose(dyn.integrate(q, v), pin.integrate(model, q, v), rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("scenario", ["rail_1dof", "panda_wall", "kinova_table", "ur5_wipe"])
+def test_the_compiled_residual_of_17_is_the_python_loop_s_to_1e_12(core, scenario):
+    """The summary's residual of (17), compiled, term by term the reference loop (continuous joints too)."""
+    from defic_arm.analysis import closed_loop_residual
+    from defic_arm.experiment import build
+
+    ex = build(Scenario.from_file(shipped_scenario(scenario), ["simulation.duration=1.0"]))  # the rail's impact too
+    traj = ex.run()
+    python = closed_loop_residual(ex.plant, traj, compiled=False)
+    compiled = closed_loop_residual(ex.plant, traj, compiled=True)
+    assert compiled.shape == python.shape == (len(traj) - 1, ex.plant.nv)
+    assert np.max(np.abs(compiled - python)) <= 1e-12 * max(1.0, float(np.max(np.abs(python))))
+    assert np.max(np.abs(python)) > 1e-3  # a residual that is there to compare (the impact, the approach)
+
+
 def test_a_damaged_archive_is_refused(core):
     with pytest.raises(Exception):  # noqa: B017 - boost.archive's error, whatever its type
         core.Dynamics(b"not an archive")
