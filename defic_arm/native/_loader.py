@@ -44,7 +44,10 @@ def _load() -> tuple[ModuleType | None, str | None]:
     try:
         info = importlib.import_module("defic_arm.native._build_info")
     except ImportError:
-        return None, "the compiled module was not built (installed without a C++ compiler)"
+        return None, (
+            "the compiled module was not built (installed without a C++ compiler, with DEFIC_ARM_PURE_PYTHON=1, "
+            "or after a failed build: reinstall with DEFIC_ARM_REQUIRE_NATIVE=1 to see why)"
+        )
     for wheel, built in (("libpinocchio", info.PINOCCHIO_VERSION), ("libcoal", getattr(info, "COAL_VERSION", ""))):
         try:
             have = importlib.metadata.version(wheel)
