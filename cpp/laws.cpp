@@ -6,6 +6,7 @@
 #include <numeric>
 #include <stdexcept>
 
+#include "ordered.hpp"
 #include "plant.hpp"  // tool_gravity_wrench
 
 namespace defic {
@@ -13,18 +14,6 @@ namespace defic {
 namespace {
 
 using SmallVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 6, 1>;  // rows <= 6, on the stack
-
-inline double dot3(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-
-// out = J^T w, each entry summed over the rows in order
-inline void jt_times(const Mat6x& J, const Vec6& w, Vec& out) {
-  const Eigen::Index nv = J.cols();
-  for (Eigen::Index i = 0; i < nv; ++i) {
-    double s = J(0, i) * w[0];
-    for (int r = 1; r < 6; ++r) s += J(r, i) * w[r];
-    out[i] = s;
-  }
-}
 
 // y = A x, each entry summed over the columns in order
 template <class MA, class VX, class VY>

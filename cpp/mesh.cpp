@@ -11,12 +11,11 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "ordered.hpp"
 #include "surfaces.hpp"
 
 namespace defic {
 namespace {
-
-inline double dot3(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
 class Mesh final : public Surface {
  public:

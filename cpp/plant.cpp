@@ -6,6 +6,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "ordered.hpp"
+
 namespace defic {
 
 namespace {
@@ -15,15 +17,6 @@ inline Vec3 cross(const Vec3& a, const Vec3& b) {
 inline Vec3 matvec3(const Mat3& R, const Vec3& x) {
   return Vec3(R(0, 0) * x[0] + R(0, 1) * x[1] + R(0, 2) * x[2], R(1, 0) * x[0] + R(1, 1) * x[1] + R(1, 2) * x[2],
               R(2, 0) * x[0] + R(2, 1) * x[1] + R(2, 2) * x[2]);
-}
-// J^T w for a (6, nv) Jacobian, each entry summed in row order.
-inline void jt_times(const Mat6x& J, const Vec6& w, Vec& out) {
-  const Eigen::Index nv = J.cols();
-  for (Eigen::Index i = 0; i < nv; ++i) {
-    double s = J(0, i) * w[0];
-    for (int r = 1; r < 6; ++r) s += J(r, i) * w[r];
-    out[i] = s;
-  }
 }
 }  // namespace
 
