@@ -280,28 +280,45 @@ class Simulator:
                     else:
                         q = pin.integrate(model, q, h * v)
                 if not v @ v < max_speed2:  # also catches NaN
-                    speed = float(np.sqrt(v @ v))
-                    what = "non-finite" if not np.isfinite(speed) else f"{speed:.3g} (> max_speed {self.max_speed:g})"
-                    raise SimulationDivergedError(
-                        f"simulation diverged between t={t:.4f} s and t={t + dt:.4f} s (control step {k}): "
-                        f"joint speed |qd| {what}; kept the {k + 1} samples before it",
-                        time=t,
-                        step=k,
-                        trajectory=log.trajectory(k + 1, self, meta),
-                    )
+                    raise diverged_error(self, log, k, v, meta)
                 if bar is not None and k % 100 == 99:
                     bar.update(100)
         except KeyboardInterrupt as err:
-            raise SimulationInterruptedError(
-                f"interrupted at t={k * dt:.4f} s (control step {k}); kept the {k} samples before it",
-                time=k * dt,
-                step=k,
-                trajectory=log.trajectory(k, self, (meta or {}) | {"interrupted_at": k * dt}),
-            ) from err
+            raise interrupted_error(self, log, k, meta) from err
         finally:
             if bar is not None:
                 bar.close()
         return log.trajectory(n_steps, self, meta)
+
+
+def diverged_error(
+    sim: Simulator, log: _Log, k: int, v: np.ndarray, meta: dict[str, Any] | None
+) -> SimulationDivergedError:
+    """The error of a run whose joint speed ``v`` became non-finite or too fast in control step ``k``.
+
+    It keeps the ``k + 1`` samples before; the Python loop and the compiled one raise the same.
+    """
+    t, dt = k * sim.control_dt, sim.control_dt
+    speed = float(np.sqrt(v @ v))
+    what = "non-finite" if not np.isfinite(speed) else f"{speed:.3g} (> max_speed {sim.max_speed:g})"
+    return SimulationDivergedError(
+        f"simulation diverged between t={t:.4f} s and t={t + dt:.4f} s (control step {k}): "
+        f"joint speed |qd| {what}; kept the {k + 1} samples before it",
+        time=t,
+        step=k,
+        trajectory=log.trajectory(k + 1, sim, meta),
+    )
+
+
+def interrupted_error(sim: Simulator, log: _Log, k: int, meta: dict[str, Any] | None) -> SimulationInterruptedError:
+    """The error of a run stopped by Ctrl-C before control step ``k``; it keeps the ``k`` samples before it."""
+    t = k * sim.control_dt
+    return SimulationInterruptedError(
+        f"interrupted at t={t:.4f} s (control step {k}); kept the {k} samples before it",
+        time=t,
+        step=k,
+        trajectory=log.trajectory(k, sim, (meta or {}) | {"interrupted_at": t}),
+    )
 
 
 def _contact_state(

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from defic_arm.errors import ConfigError, SimulationDivergedError, SimulationInterruptedError
+from defic_arm.errors import ConfigError
 from defic_arm.native import _loader
 from defic_arm.native import handover as ho
 
@@ -243,6 +243,8 @@ def run(
         SimulationInterruptedError: Ctrl-C (looked at every :data:`POLL_TICKS` ticks), or a callable input
             that raised ``KeyboardInterrupt``.
     """
+    from defic_arm.simulator import diverged_error  # the one message of both loops (it imports this module)
+
     core = _loader.core()
     assert core is not None
     ctrl = sim.controller
@@ -296,16 +298,7 @@ def run(
                 break
             if status == core.RUN_DIVERGED:
                 _store(law, ctrl, compiled)
-                speed = float(np.sqrt(plant.v @ plant.v))
-                t = kk * dt
-                what = "non-finite" if not np.isfinite(speed) else f"{speed:.3g} (> max_speed {sim.max_speed:g})"
-                raise SimulationDivergedError(
-                    f"simulation diverged between t={t:.4f} s and t={t + dt:.4f} s (control step {kk}): "
-                    f"joint speed |qd| {what}; kept the {kk + 1} samples before it",
-                    time=t,
-                    step=kk,
-                    trajectory=log.trajectory(kk + 1, sim, meta),
-                )
+                raise diverged_error(sim, log, kk, np.asarray(plant.v), meta)
             if status == core.RUN_INTERRUPTED:
                 _store(law, ctrl, compiled)
                 _interrupted(sim, log, kk, meta, KeyboardInterrupt())
@@ -328,13 +321,9 @@ def _store(law: Any, ctrl: Any, compiled: bool) -> None:
 
 
 def _interrupted(sim: Any, log: Any, k: int, meta: dict[str, Any] | None, err: BaseException) -> None:
-    dt = sim.control_dt
-    raise SimulationInterruptedError(
-        f"interrupted at t={k * dt:.4f} s (control step {k}); kept the {k} samples before it",
-        time=k * dt,
-        step=k,
-        trajectory=log.trajectory(k, sim, (meta or {}) | {"interrupted_at": k * dt}),
-    ) from err
+    from defic_arm.simulator import interrupted_error
+
+    raise interrupted_error(sim, log, k, meta) from err
 
 
 def _progress_bar(total: int, enabled: bool) -> Any:
