@@ -88,12 +88,7 @@ def run_batch(
     if core is None:
         raise ConfigError(f"run_batch needs the compiled loop: {engine.status()}")
     base = experiment.simulator
-    why = engine.unsupported(base)
-    if why:
-        raise ConfigError(f"run_batch cannot run this experiment: {why}")
-    spec = engine.plant_spec(base)
-    if spec["disturbance"]["wrench_mode"] == 2 or spec["disturbance"]["torque_mode"] == 2:
-        raise ConfigError("run_batch does not take a disturbance given as a Python function")
+    engine.standalone_plant_spec(base, "run_batch")
     duration = experiment.duration if duration is None else float(duration)
     n_steps = round(duration / base.control_dt) + 1
     q0, v0 = experiment.q0, np.zeros(base.plant.nv)

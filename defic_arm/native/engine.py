@@ -73,6 +73,21 @@ def unsupported(sim: Any) -> str | None:
     return None
 
 
+def standalone_plant_spec(sim: Any, who: str) -> dict[str, Any]:
+    """:func:`plant_spec` of ``sim`` for ``who``, which steps the compiled plant with no Python called back.
+
+    Raises:
+        ConfigError: The compiled plant cannot run ``sim``, or a disturbance is a Python function.
+    """
+    why = unsupported(sim)
+    if why:
+        raise ConfigError(f"{who} cannot run this experiment: {why}")
+    spec = plant_spec(sim)
+    if spec["disturbance"]["wrench_mode"] == 2 or spec["disturbance"]["torque_mode"] == 2:
+        raise ConfigError(f"{who} does not take a disturbance given as a Python function")
+    return spec
+
+
 def choose(sim: Any) -> bool:
     """Whether ``sim.run`` takes the compiled path, from its ``engine`` (said once in the log, at INFO).
 

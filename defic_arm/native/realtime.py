@@ -152,12 +152,7 @@ class CompiledPlant:
     def __init__(self, experiment: Experiment) -> None:
         _core()
         sim = experiment.simulator
-        why = engine.unsupported(sim)
-        if why:
-            raise ConfigError(f"CompiledPlant cannot run this experiment: {why}")
-        spec = engine.plant_spec(sim)
-        if spec["disturbance"]["wrench_mode"] == 2 or spec["disturbance"]["torque_mode"] == 2:
-            raise ConfigError("CompiledPlant does not take a disturbance given as a Python function")
+        engine.standalone_plant_spec(sim, "CompiledPlant")
         self.sim = sim
         self.dt = sim.control_dt
         sim.sensor.reset()  # its noise generator from its seed
