@@ -1,4 +1,4 @@
-"""Writing files safely: atomic replacement, and strict JSON.
+"""Writing files safely: atomic replacement, and strict JSON; reading a CSV of numbers.
 
 :func:`atomic_write` writes into a temporary file in the target's own folder and renames it over the
 target only once the content is complete and flushed to disk: a reader sees the old file or the new one,
@@ -9,15 +9,18 @@ file as it was (at worst a stray ``.tmp`` file, which the next write of the same
 from __future__ import annotations
 
 import contextlib
+import csv
 import json
 import math
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import IO, Any
 
-from defic_arm.errors import DeficArmError
+import numpy as np
+
+from defic_arm.errors import ConfigError, DeficArmError
 
 #: Suffix of the temporary files that :func:`atomic_write` renames into place.
 TEMP_SUFFIX = ".tmp"
@@ -153,4 +156,50 @@ def remove_stale(folder: str | os.PathLike[str], names: list[str], keep: set[str
     return removed
 
 
-__all__ = ["TEMP_SUFFIX", "FolderLock", "atomic_write", "check_output_folder", "remove_stale", "strict", "write_json"]
+def read_number_rows(
+    path: str | os.PathLike[str], widths: Sequence[int], *, what: str, expected: str, empty: str
+) -> np.ndarray:
+    """The rows of numbers of a CSV file (a header line of words and ``#`` lines skipped), as an array.
+
+    Every row has one of ``widths`` numbers, all rows the same. ``what`` names the file in the errors (``"the
+    waypoint file"``), ``expected`` says what a row holds, ``empty`` what the file lacks when it holds no row.
+
+    Raises:
+        ConfigError: The file is missing, unreadable, holds no row, or a row does not parse (its line is named).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{what.removeprefix('the ')} not found: {str(path)!r}")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        raise ConfigError(f"cannot read {what} {str(path)!r}: {err}") from err
+    rows: list[list[float]] = []
+    for number, row in enumerate(csv.reader(text.splitlines()), start=1):
+        if not row or row[0].strip().startswith("#"):
+            continue
+        values: list[float] | None = None
+        try:
+            values = [float(c) for c in row]
+            if len(values) not in widths or (rows and len(values) != len(rows[0])):
+                raise ValueError(f"{len(values)} columns")
+            rows.append(values)
+        except ValueError as err:
+            if number == 1 and values is None:
+                continue  # a header line: words, not numbers
+            raise ConfigError(f"{str(path)!r} line {number}: expected {expected}, got {row!r} ({err})") from err
+    if not rows:
+        raise ConfigError(f"{str(path)!r} holds no {empty}")
+    return np.array(rows)
+
+
+__all__ = [
+    "TEMP_SUFFIX",
+    "FolderLock",
+    "atomic_write",
+    "check_output_folder",
+    "read_number_rows",
+    "remove_stale",
+    "strict",
+    "write_json",
+]

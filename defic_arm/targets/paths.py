@@ -30,7 +30,6 @@ acceleration is continuous and bounded by ``pi speed / (2 accel_time)``. A strok
 
 from __future__ import annotations
 
-import csv
 import itertools
 import math
 import os
@@ -43,6 +42,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from defic_arm.errors import ConfigError
+from defic_arm.files import read_number_rows
 from defic_arm.surfaces import Cylinder, Mesh, Surface
 from defic_arm.validation import choice, integer, positive
 
@@ -271,32 +271,14 @@ class Waypoints(PathSpec):
         Raises:
             ConfigError: The file is missing, or a row does not parse (its line is named).
         """
-        path = Path(path)
-        if not path.is_file():
-            raise ConfigError(f"waypoint file not found: {str(path)!r}")
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as err:
-            raise ConfigError(f"cannot read the waypoint file {str(path)!r}: {err}") from err
-        rows: list[list[float]] = []
-        for number, row in enumerate(csv.reader(text.splitlines()), start=1):
-            if not row or row[0].strip().startswith("#"):
-                continue
-            values: list[float] | None = None
-            try:
-                values = [float(c) for c in row]
-                if len(values) not in (2, 3) or (rows and len(values) != len(rows[0])):
-                    raise ValueError(f"{len(values)} columns")
-                rows.append(values)
-            except ValueError as err:
-                if number == 1 and values is None:
-                    continue  # a header line: words, not numbers
-                raise ConfigError(
-                    f"{str(path)!r} line {number}: expected 2 (u, v) or 3 (x, y, z) numbers [m], got {row!r} ({err})"
-                ) from err
-        if not rows:
-            raise ConfigError(f"{str(path)!r} holds no waypoints")
-        return cls(np.array(rows), interpolation, source=str(path.resolve()))
+        rows = read_number_rows(
+            path,
+            (2, 3),
+            what="the waypoint file",
+            expected="2 (u, v) or 3 (x, y, z) numbers [m]",
+            empty="waypoints",
+        )
+        return cls(rows, interpolation, source=str(Path(path).resolve()))
 
     def trace(self, surface: Surface, frame: Frame, level: float, ds: float = TRACE_STEP) -> Geometry:
         """Project the points; join them straight (one stroke per segment) or by one spline stroke."""

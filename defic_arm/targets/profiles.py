@@ -22,7 +22,6 @@ A profile is checked once, before any run, on the grid of control instants it wi
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 from abc import ABC, abstractmethod
@@ -34,6 +33,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from defic_arm.errors import ConfigError
+from defic_arm.files import read_number_rows
 from defic_arm.validation import finite_vector, positive
 
 
@@ -278,33 +278,14 @@ class Table(ForceProfile):
         Raises:
             ConfigError: The file is missing or a row does not parse, naming the line.
         """
-        path = Path(path)
-        if not path.is_file():
-            raise ConfigError(f"force profile file not found: {str(path)!r}")
-        rows: list[tuple[float, float]] = []
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as err:
-            raise ConfigError(f"cannot read the force profile {str(path)!r}: {err}") from err
-        for number, row in enumerate(csv.reader(text.splitlines()), start=1):
-            if not row or row[0].strip().startswith("#"):
-                continue
-            values: list[float] | None = None
-            try:
-                values = [float(c) for c in row]
-                if len(values) != 2:
-                    raise ValueError(f"{len(values)} columns")
-                rows.append((values[0], values[1]))
-            except ValueError as err:
-                if number == 1 and values is None:
-                    continue  # a header line: words, not numbers
-                raise ConfigError(
-                    f"{str(path)!r} line {number}: expected two numbers 'time [s], force [N]', got {row!r} ({err})"
-                ) from err
-        if not rows:
-            raise ConfigError(f"{str(path)!r} holds no rows of 'time [s], force [N]'")
-        arr = np.array(rows)
-        return cls(arr[:, 0], arr[:, 1], source=str(path.resolve()))
+        arr = read_number_rows(
+            path,
+            (2,),
+            what="the force profile file",
+            expected="two numbers 'time [s], force [N]'",
+            empty="rows of 'time [s], force [N]'",
+        )
+        return cls(arr[:, 0], arr[:, 1], source=str(Path(path).resolve()))
 
     def value(self, t: float) -> float:
         """Linear interpolation at ``t``."""
