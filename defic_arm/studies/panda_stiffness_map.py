@@ -95,7 +95,8 @@ def stiffness_map(
     progress: bool = False,
 ) -> StiffnessMap:
     """Run the map (module docstring). ``workers`` ... ``progress``: as for :func:`defic_arm.sweep.sweep`."""
-    from defic_arm.sweep import column, sweep
+    from defic_arm.sweep import sweep
+    from defic_arm.sweep.table import highest_settled
 
     stiffnesses = tuple(sorted(float(k) for k in stiffnesses))
     gains = tuple(sorted(float(g) for g in gains))
@@ -108,15 +109,8 @@ def stiffness_map(
         out=out,
         progress=progress,
     )
-    k, K, outcome = column(table, "surface.stiffness"), column(table, "controller.K_I"), column(table, "outcome_class")
-    highest: list[float | None] = []
-    for s in stiffnesses:
-        at = np.nonzero(np.isclose(k, s))[0]
-        at = at[np.argsort(K[at])]
-        settled = [outcome[i] == "settled" for i in at]
-        n = settled.index(False) if False in settled else len(settled)
-        highest.append(float(K[at[n - 1]]) if n else None)
-    return StiffnessMap(stiffnesses, gains, table, tuple(highest), setting)
+    highest = highest_settled(table, "surface.stiffness", stiffnesses)
+    return StiffnessMap(stiffnesses, gains, table, highest, setting)
 
 
 __all__ = ["GAINS", "STIFFNESSES", "StiffnessMap", "base_scenario", "stiffness_map"]

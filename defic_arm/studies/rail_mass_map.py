@@ -146,6 +146,7 @@ def mass_map(
     import pyarrow as pa
 
     from defic_arm.sweep import column, sweep
+    from defic_arm.sweep.table import highest_settled
 
     ratios = tuple(float(r) for r in ratios)
     gains = tuple(sorted(float(g) for g in gains))
@@ -164,16 +165,9 @@ def mass_map(
     payload, scale = column(table, "robot.payload_mass"), column(table, "nominal.mass_scale")
     ratio = np.round((m_hat + payload) / (m_hat * scale), 9)
     table = table.append_column(RATIO_COLUMN, pa.array(ratio.tolist(), type=pa.float64()))
-    K, outcome = column(table, "controller.K_I"), column(table, "outcome_class")
-    simulated: list[float | None] = []
-    for r in ratios:
-        at = np.nonzero(np.isclose(ratio, r))[0]
-        at = at[np.argsort(K[at])]
-        settled = [outcome[i] == "settled" for i in at]
-        n = settled.index(False) if False in settled else len(settled)
-        simulated.append(float(K[at[n - 1]]) if n else None)
+    simulated = highest_settled(table, RATIO_COLUMN, ratios)
     linear = tuple(linear_limit(r) for r in ratios)
-    return MassMap(ratios, gains, table, tuple(simulated), linear, duration)
+    return MassMap(ratios, gains, table, simulated, linear, duration)
 
 
 #: How long after an impact the actuator's push is looked at [s].

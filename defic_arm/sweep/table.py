@@ -159,6 +159,22 @@ def outcome_counts(table: Any) -> dict[str, int]:
     return ordered
 
 
+def highest_settled(table: Any, by: str, at: Sequence[float], gain: str = "controller.K_I") -> tuple[float | None, ...]:
+    """The edge of a map's settled region: for each value of ``at`` in the column ``by``, the highest ``gain``.
+
+    That gain's run settled, as did every run of a lower gain there (``None``: the lowest gain did not settle).
+    """
+    where, gains, outcome = column(table, by), column(table, gain), column(table, "outcome_class")
+    out: list[float | None] = []
+    for value in at:
+        rows = np.nonzero(np.isclose(where, value))[0]
+        rows = rows[np.argsort(gains[rows])]
+        settled = [outcome[i] == "settled" for i in rows]
+        n = settled.index(False) if False in settled else len(settled)
+        out.append(float(gains[rows[n - 1]]) if n else None)
+    return tuple(out)
+
+
 def describe(table: Any) -> str:
     """``"120 runs: settled 80, bouncing 30, diverged 10"``."""
     counts = outcome_counts(table)
@@ -173,6 +189,7 @@ __all__ = [
     "column",
     "columns_of",
     "describe",
+    "highest_settled",
     "outcome_counts",
     "read_table",
     "rows_to_table",
