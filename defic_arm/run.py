@@ -58,14 +58,11 @@ class RunResult:
     @property
     def loop(self) -> str:
         """Which implementation of the closed loop ran: ``"compiled"``, or ``"python"`` and why not compiled."""
-        from defic_arm.native import engine, handover
+        from defic_arm.native import engine
 
-        sim = self.experiment.simulator
         if self.trajectory.meta.get("loop") == "compiled":
             return "compiled"
-        if sim.engine == "python":
-            return "python (simulation.engine)"
-        why = engine.unsupported(sim) or handover.law_unsupported(sim.controller)
+        why = engine.python_reason(self.experiment.simulator)
         return f"python ({why})" if why else "python"
 
     @property

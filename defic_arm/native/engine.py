@@ -88,6 +88,13 @@ def standalone_plant_spec(sim: Any, who: str) -> dict[str, Any]:
     return spec
 
 
+def python_reason(sim: Any) -> str | None:
+    """Why ``sim.run`` takes the Python loop with ``engine="auto"`` or ``"python"`` (``None``: it does not)."""
+    if getattr(sim, "engine", "auto") == "python":
+        return "simulation.engine"
+    return unsupported(sim) or ho.law_unsupported(sim.controller)
+
+
 def choose(sim: Any) -> bool:
     """Whether ``sim.run`` takes the compiled path, from its ``engine`` (said once in the log, at INFO).
 
@@ -97,13 +104,12 @@ def choose(sim: Any) -> bool:
     engine = getattr(sim, "engine", "auto")
     if engine == "python":
         return False
-    why = unsupported(sim)
-    if engine == "compiled":
+    if engine == "compiled":  # a law written in Python runs on the compiled plant, called back each tick
+        why = unsupported(sim)
         if why:
             raise ConfigError(f"simulation.engine='compiled' cannot run here: {why}")
         return True
-    if why is None:
-        why = ho.law_unsupported(sim.controller)
+    why = python_reason(sim)
     if why:
         _say_once(f"defic_arm: the closed loop runs in Python ({why})")
         return False
